@@ -82,8 +82,9 @@ class TrainConfig:
     lr_gamma: float = 0.5
     betas: list[float] = field(default_factory=lambda: [0.9, 0.999])  # Adam (Section V-B)
     k: float = 100.0  # orientation weight of the loss, Eq. (6)
-    dropout: float = 0.5  # FC heads
+    dropout: float = 0.2  # FC heads; the paper gives no rate, 0.5 stalled learning (measured)
     reverse_aug: bool = True  # add each pair reversed with the inverted pose
+    mirror_aug: bool = True  # add each pair mirrored left-right (pco.augment)
     val_fraction: float = 0.1  # held-out tail of each training sequence, picks the best epoch
     num_workers: int = 0
     seed: int = 0

@@ -11,6 +11,17 @@ share these steps, so a run that already exists is reused, never retrained:
 
 A run matches when its ``config.yaml`` equals the resolved config (with the seed)
 and its metrics log holds every epoch; a matching unfinished run is resumed.
+
+Table II's individual sub-networks come out of the DeepPCO runs. The paper
+"segmented our parallel architecture to two individual networks but kept all
+the parameters and hyperparameter settings unchanged" (Section VI). The two
+sub-networks share no weight, the loss is a sum over them (Eq. 6 per head)
+and Adam updates each weight from its own gradient alone. So training DeepPCO
+with seed s *is* training each sub-network alone on the full 6-DoF target, at
+once. ``tests/test_models.py`` checks it: the same steps taken separately end on
+the same weights. The five Table II runs are therefore five DeepPCO seeds, read
+head by head, and no FlowNetS is trained twice. One difference remains: both
+sub-networks keep DeepPCO's best epoch, picked on the combined prediction.
 """
 
 from __future__ import annotations
@@ -33,6 +44,8 @@ from pco.runs import load_model, read_metrics
 TABLE_I_MODELS = ("two_stream", "resnet18", "deepvo", "pointnet", "pointgrid", "deeppco")
 #: Table II: each sub-network alone on the full 6-DoF target
 TABLE_II_MODELS = ("translation_subnet", "flownet_subnet")
+#: Table II's sub-networks are DeepPCO's own: name -> its head in ``DeepPCO(x, heads=True)``
+SUBNETWORKS = {"translation_subnet": 0, "flownet_subnet": 1}
 #: Table III: single-branch heads against the two-branch DeepPCO
 TABLE_III_MODELS = ("deeppco_single_branch", "deeppco")
 
@@ -83,12 +96,20 @@ def data_mtime(cfg: Config, sequences) -> float:
     return max(times)
 
 
+def training_model(model_name: str) -> str:
+    """The model trained for ``model_name``: DeepPCO for its sub-networks, else itself."""
+    return "deeppco" if model_name in SUBNETWORKS else model_name
+
+
 def trained_run(cfg: Config, model_name: str, seed: int | None = None, fresh: bool = False,
                 verbose: bool = True) -> Path:
-    """The folder of a finished run of ``model_name`` on ``cfg``: reused, resumed or trained."""
+    """The folder of a finished run of ``model_name`` on ``cfg``: reused, resumed or trained.
+
+    A Table II sub-network name gives the DeepPCO run it is part of (``SUBNETWORKS``).
+    """
     from pco.train import fit
 
-    cfg = _with_seed(cfg, seed)
+    cfg, model_name = _with_seed(cfg, seed), training_model(model_name)
     with _training_lock(cfg.runs_dir, model_name, verbose):
         run, done = (None, False) if fresh else find_run(cfg, model_name)
         if run is not None and done:
@@ -132,12 +153,20 @@ def _training_lock(runs_dir: Path, model_name: str, verbose: bool):
 
 @torch.no_grad()
 def predict_sequence(model: torch.nn.Module, cfg: Config, model_name: str, sequence: str,
-                     batch_size: int = 64) -> np.ndarray:
+                     batch_size: int = 64, head: int | None = None) -> np.ndarray:
     """(N-1, 6) predicted relative poses of every consecutive pair of ``sequence``.
 
     A sequence model (DeepVO, window T) predicts non-overlapping windows of T pairs;
     the last window ends at the last pair, and only its new pairs are kept.
+    ``head``: the full 6-DoF output of one sub-network (``model(x, heads=True)[head]``).
     """
+    if head is not None:
+        return _predict_pairs(lambda x: model(x, heads=True)[head], model, cfg, model_name,
+                              sequence, batch_size)
+    return _predict_pairs(model, model, cfg, model_name, sequence, batch_size)
+
+
+def _predict_pairs(forward, model, cfg, model_name, sequence, batch_size) -> np.ndarray:
     from pco.dataset import PairDataset, build_cache
     from pco.training_data import encoding_of, window_for
 
@@ -149,7 +178,7 @@ def predict_sequence(model: torch.nn.Module, cfg: Config, model_name: str, seque
     n_pairs = len(ds.poses(sequence)) - 1
     if window == 1:
         index = ds.indices(sequence)
-        out = [model(ds[index[i:i + batch_size]][0].to(device)).cpu()
+        out = [forward(ds[index[i:i + batch_size]][0].to(device)).cpu()
                for i in range(0, len(index), batch_size)]
         return torch.cat(out).numpy().astype(np.float64)
     starts = list(range(0, n_pairs - window + 1, window))
@@ -158,7 +187,7 @@ def predict_sequence(model: torch.nn.Module, cfg: Config, model_name: str, seque
     pred = np.empty((n_pairs, 6))
     for i in range(0, len(starts), batch_size):
         chunk = starts[i:i + batch_size]
-        y = model(ds[chunk][0].to(device)).cpu().numpy()  # (B, T, 6)
+        y = forward(ds[chunk][0].to(device)).cpu().numpy()  # (B, T, 6)
         for s, w in zip(chunk, y):
             pred[s:s + window] = w
     return pred
@@ -168,24 +197,29 @@ def evaluate_run(cfg: Config, model_name: str, run_dir: Path, sequences=None) ->
     """sequence -> every metric of ``pco.evaluate`` for one run; cached in the run folder.
 
     The predicted trajectory of each sequence is written in KITTI format (camera
-    frame) as ``pred-XX.txt`` beside ``eval-XX.json``.
+    frame) as ``pred-XX.txt`` beside ``eval-XX.json``. A sub-network name on a DeepPCO
+    run evaluates that sub-network's own 6-DoF output (``pred-XX-<name>.txt``).
     """
     from pco.evaluate import evaluate_predictions, write_kitti_trajectory
 
+    trained = json.loads((Path(run_dir) / "run.json").read_text()).get("model", model_name)
+    head = SUBNETWORKS.get(model_name) if trained == "deeppco" != model_name else None
+    suffix = "" if head is None else f"-{model_name}"
     results, model = {}, None
     for seq in sequences or cfg.data.test:
-        cached = Path(run_dir) / f"eval-{seq}.json"
+        cached = Path(run_dir) / f"eval-{seq}{suffix}.json"
         newer = max((Path(run_dir) / "best.pt").stat().st_mtime, data_mtime(cfg, [seq]))
         if cached.is_file() and cached.stat().st_mtime >= newer:  # else weights or data changed
             results[seq] = json.loads(cached.read_text())
-            results[seq]["poses"] = _read_velodyne_poses(Path(run_dir) / f"pred-{seq}.txt", cfg, seq)
+            results[seq]["poses"] = _read_velodyne_poses(
+                Path(run_dir) / f"pred-{seq}{suffix}.txt", cfg, seq)
             continue
         model = model or load_model(run_dir)
         kitti = KittiOdometry(cfg.data_root, seq)
-        pred = predict_sequence(model, cfg, model_name, seq)
+        pred = predict_sequence(model, cfg, trained, seq, head=head)
         metrics = evaluate_predictions(kitti.poses, pred, Tr=kitti.Tr,
                                        lengths=cfg.eval.segment_lengths)
-        write_kitti_trajectory(Path(run_dir) / f"pred-{seq}.txt", metrics["poses"], kitti.Tr)
+        write_kitti_trajectory(Path(run_dir) / f"pred-{seq}{suffix}.txt", metrics["poses"], kitti.Tr)
         _write_json(cached, {k: v for k, v in metrics.items() if k != "poses"})
         results[seq] = metrics
     return results

@@ -112,12 +112,16 @@ class _Timer:
 
 
 def planned_runs(cfg) -> list[tuple[str, int]]:
-    """(model, seed) of every training the tables need: Table I once, Tables II/III per seed."""
+    """(model, seed) of every training the tables need, DeepPCO first.
+
+    DeepPCO once per seed (Table II reads its two sub-networks out of these runs,
+    ``pco.experiments.SUBNETWORKS``), the other Table I models and the single-branch
+    ablation of Table III once, at ``train.seed``.
+    """
     from pco import experiments as ex
 
-    runs = [(m, cfg.train.seed) for m in ex.TABLE_I_MODELS]
-    for seed in cfg.train.seeds:
-        runs += [(m, seed) for m in (*ex.TABLE_II_MODELS, *ex.TABLE_III_MODELS)]
+    runs = [("deeppco", seed) for seed in (cfg.train.seed, *cfg.train.seeds)]
+    runs += [(m, cfg.train.seed) for m in (*ex.TABLE_I_MODELS, *ex.TABLE_III_MODELS)]
     return list(dict.fromkeys(runs))
 
 
@@ -149,7 +153,8 @@ def estimate_seconds(cfg, device) -> tuple[float, float]:
         times.append(time.perf_counter() - start)
     per_s = t.batch_size / float(np.median(times[1:]))
     pairs = sum(sample_counts(cfg, "deeppco", cfg.data.train, 1).values())
-    samples = pairs * (2 if t.reverse_aug else 1) * t.epochs * len(planned_runs(cfg))
+    copies = (2 if t.reverse_aug else 1) * (2 if t.mirror_aug else 1)
+    samples = pairs * copies * t.epochs * len(planned_runs(cfg))
     return samples / per_s, per_s
 
 
@@ -173,7 +178,7 @@ def _save_fig(fig, path: Path) -> None:
 def write_tables(cfg, out: Path, results: dict, table2: dict, icp: dict, mean_motion: dict) -> dict:
     """Every table as Markdown + CSV, ours beside the paper's; returns name -> DataFrame."""
     from pco import paper
-    from pco.ablations import combined_runs, mean_results
+    from pco.ablations import mean_results
     from pco.tables import metrics_table, write_table
 
     label = lambda r: {paper.DISPLAY.get(k, k): v for k, v in r.items()}  # noqa: E731
@@ -183,11 +188,8 @@ def write_tables(cfg, out: Path, results: dict, table2: dict, icp: dict, mean_mo
         "table_ii": metrics_table(label(mean_results(
             {m: table2[m] for m in ("translation_subnet", "flownet_subnet")}))),
         "table_ii_paper": metrics_table(label(paper.TABLE_II_MEAN)),
-        # single- vs two-branch trained alike; plus the paper's row: Table II's nets combined
-        "table_iii": metrics_table(label({
-            **mean_results({m: table2[m] for m in ("deeppco_single_branch", "deeppco")}),
-            "Table II nets combined": mean_results(
-                {"c": combined_runs(table2)})["c"]})),
+        "table_iii": metrics_table(label(mean_results(
+            {m: table2[m] for m in ("deeppco_single_branch", "deeppco")}))),
         "table_iii_paper": metrics_table(label(paper.TABLE_III)),
         "kitti_metric": metrics_table(
             label({"deeppco": results["deeppco"], "kiss_icp": icp, "mean_motion": mean_motion}),
@@ -252,12 +254,15 @@ def write_report(cfg, out: Path, tables: dict, minutes: float, device: str) -> P
         md(tables["kitti_metric"]), "", "The paper's (sequence 04):", "",
         md(tables["kitti_metric_paper"]),
         "", f"## Table II: each sub-network alone (mean of {len(cfg.train.seeds)} seeds)", "",
+        "Each DeepPCO run holds both sub-networks trained exactly as if alone (no shared weight,",
+        "the loss a sum over them): each row reads one sub-network's full 6-DoF output.", "",
         md(tables["table_ii"]), "", "The paper's (mean of 5 runs):", "", md(tables["table_ii_paper"]),
         "", "Per seed, Translation sub-network only:", "",
         md(tables["table_ii_runs_translation_subnet"]), "",
         "Per seed, FlowNet orientation sub-network only:", "",
         md(tables["table_ii_runs_flownet_subnet"]),
-        "", "## Table III: single-branch vs two-branch heads", "", md(tables["table_iii"]), "",
+        "", f"## Table III: single-branch vs two-branch heads (seed {cfg.train.seed})", "",
+        md(tables["table_iii"]), "",
         "The paper's:", "", md(tables["table_iii_paper"]), "",
         "## Figures", "", *[f"![{p.stem}](figures/{p.name})" for p in sorted((out / "figures").glob("*.png"))],
         "", "Executed notebooks (with HTML) are in `notebooks/`; every table as Markdown and CSV in `tables/`.",
@@ -322,13 +327,16 @@ def reproduce(profile: str | None = None, kitti_root: str | None = None, fresh: 
             run_dirs[model, seed] = ex.trained_run(scfg, model, verbose=False)
     with step("evaluation on the test sequences, KISS-ICP, mean-motion predictor"):
         evaluated = {}
-        for (model, seed), run in run_dirs.items():
+        wanted = [(m, s) for m, s in runs if m != "deeppco" or s == cfg.train.seed]
+        wanted += [(m, s) for s in cfg.train.seeds for m in ex.TABLE_II_MODELS]
+        for model, seed in wanted:  # Table II's sub-networks: heads of the DeepPCO runs
             scfg = copy.deepcopy(cfg)
             scfg.train.seed = seed
+            run = run_dirs[ex.training_model(model), seed]
             evaluated[model, seed] = ex.evaluate_run(scfg, model, run)
         results = {m: evaluated[m, cfg.train.seed] for m in ex.TABLE_I_MODELS}
-        table2 = {m: [evaluated[m, s] for s in cfg.train.seeds]
-                  for m in (*ex.TABLE_II_MODELS, *ex.TABLE_III_MODELS)}
+        table2 = {m: [evaluated[m, s] for s in cfg.train.seeds] for m in ex.TABLE_II_MODELS}
+        table2.update({m: [evaluated[m, cfg.train.seed]] for m in ex.TABLE_III_MODELS})
         icp = ex.icp_results(cfg, progress=True)
         mean_motion = ex.mean_motion_results(cfg)
     with step("tables and figures"):

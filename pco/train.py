@@ -12,7 +12,8 @@ Other profiles change only sizes and counts. What this module adds to the paper:
 - the best epoch on a validation split (``pco.splits.tail_split``: the held-out
   tail of each training sequence; test sequences never take part) is kept,
   because test scores swing between epochs;
-- reverse augmentation (each training pair also reversed, with the inverted pose);
+- reverse augmentation (each training pair also reversed, with the inverted pose) and
+  mirror augmentation (each also mirrored left-right, ``pco.augment``);
 - a run folder ``runs/<timestamp>-<model>/`` (+ ``latest`` and ``latest-<model>``
   links) holding ``config.yaml``, ``run.json``, ``metrics.jsonl``, ``checkpoint.pt``
   (last epoch, everything needed to resume) and ``best.pt``, written atomically;
@@ -76,7 +77,7 @@ class Run:
 
 
 def pose_loss(pred: torch.Tensor, target: torch.Tensor, k: float) -> torch.Tensor:
-    """Eq. (6) through ``pco.models.pose_loss``: MSE(p) + k MSE(q), averaged over heads."""
+    """Eq. (6) through ``pco.models.pose_loss``: MSE(p) + k MSE(q), summed over heads."""
     from pco.models import pose_loss as loss
 
     return loss(pred, target, k=k)
@@ -173,7 +174,8 @@ def fit(cfg: Config, model_name: str, *, runs_dir: Path | str | None = None,
     if leaks:
         raise TrainError(f"validation on test sequence(s) {', '.join(leaks)} would pick the "
                          "epoch on the test set (data.test)")
-    train_ds, val_ds = make_datasets(cfg, model_name, split, window, t.reverse_aug)
+    train_ds, val_ds = make_datasets(cfg, model_name, split, window, t.reverse_aug,
+                                     t.mirror_aug)
     input_shape = tuple(train_ds[0][0].shape)
 
     options = {**_default_options(model_name, cfg), **(model_options or {})}

@@ -58,7 +58,8 @@ def sample_counts(cfg: Config, model_name: str, sequences: list[str], window: in
 
 
 def _subset(cfg, model_name, pieces, window, reverse_aug) -> Dataset | None:
-    """One PairDataset over the pieces' sequences, narrowed to the pieces' items.
+    """One PairDataset over the pieces' sequences, narrowed to the pieces' items
+    (non-overlapping windows for a sequence model).
 
     A single dataset (not one per sequence) keeps PairDataset's vectorized batch gather:
     ``Subset.__getitems__`` hands the whole batch of indices to it at once."""
@@ -68,7 +69,9 @@ def _subset(cfg, model_name, pieces, window, reverse_aug) -> Dataset | None:
     n = len(pairs) // 2 if reverse_aug else len(pairs)
     index = []
     for seq, a, b in pieces:
-        forward = pairs.indices(seq)[a:b]
+        # windows of T pairs start every T-th pair: each pair once per epoch, as for the pair
+        # models (every start would cost T times the FlowNetS passes per epoch)
+        forward = pairs.indices(seq)[a:b:window]
         index += forward.tolist()
         if reverse_aug:  # PairDataset(reverse_aug=True) holds item i reversed at n + i
             index += (forward + n).tolist()
@@ -76,7 +79,11 @@ def _subset(cfg, model_name, pieces, window, reverse_aug) -> Dataset | None:
 
 
 def make_datasets(cfg: Config, model_name: str, split: Split, window: int,
-                  reverse_aug: bool) -> tuple[Dataset, Dataset | None]:
-    """Training pieces (reverse-augmented if asked) and validation pieces (never augmented)."""
-    return (_subset(cfg, model_name, split.train, window, reverse_aug),
-            _subset(cfg, model_name, split.val, window, False))
+                  reverse_aug: bool, mirror_aug: bool = False) -> tuple[Dataset, Dataset | None]:
+    """Training pieces (reversed and mirrored too, if asked) and validation pieces (as they are)."""
+    from pco.augment import Mirrored
+
+    train = _subset(cfg, model_name, split.train, window, reverse_aug)
+    if mirror_aug and train is not None:
+        train = Mirrored(train, encoding_of(model_name), cfg.encoding.grid_extent)
+    return train, _subset(cfg, model_name, split.val, window, False)

@@ -87,6 +87,32 @@ def test_deeppco_output_is_translation_subnet_then_flownet_orientation():
     assert not torch.allclose(t[:, 3:], f[:, 3:])  # the two sub-networks really differ
 
 
+def test_training_deeppco_trains_each_subnetwork_as_if_alone():
+    """Table II reads its sub-networks out of DeepPCO runs (pco.experiments.SUBNETWORKS):
+    exact because they share no weight and Adam steps each weight on its own gradient."""
+    shape = (2, 16, 64)
+    torch.manual_seed(0)
+    joint = M.build("deeppco", shape, dropout=0.0)
+    parts = (joint.translation, joint.flownet)
+    alone = [M.build("translation_subnet", shape, dropout=0.0),
+             M.build("flownet_subnet", shape, dropout=0.0)]
+    for net, part in zip(alone, parts):
+        net.load_state_dict(part.state_dict())
+    start = {k: v.clone() for k, v in joint.state_dict().items()}
+    opts = [torch.optim.Adam(m.parameters(), lr=1e-3) for m in (joint, *alone)]
+    for step in range(3):
+        x, y = _batch(shape, b=4, seed=step), 0.1 * torch.randn(4, 6)
+        for model, opt in zip((joint, *alone), opts):
+            opt.zero_grad()
+            M.pose_loss(model(x, heads=True), y).backward()
+            opt.step()
+    for net, part in zip(alone, parts):
+        for (name, a), b in zip(net.state_dict().items(), part.state_dict().values()):
+            assert torch.allclose(a, b, rtol=0, atol=1e-6), name
+    moved = max((v - start[k]).abs().max().item() for k, v in joint.state_dict().items())
+    assert moved > 1e-3  # three steps of lr 1e-3 did change the weights
+
+
 def test_flownet_subnet_replicates_each_image_three_times():
     x = _batch((2, 4, 5), b=1)
     six = M.FlowNetSubNet.replicate(x)
@@ -163,7 +189,7 @@ def test_pose_loss_matches_hand_computation():
     # head 1: MSE(p) = (0.01 + 0.01) / 3, MSE(q) = 0.0004 / 3; head 2: 0.04 / 3, 0.0004 / 3
     l1 = 0.02 / 3 + 100 * 0.0004 / 3
     l2 = 0.04 / 3 + 100 * 0.0004 / 3
-    assert M.pose_loss(heads, target).item() == pytest.approx((l1 + l2) / 2, rel=1e-6)
+    assert M.pose_loss(heads, target).item() == pytest.approx(l1 + l2, rel=1e-6)
     assert M.pose_loss(heads[0], target, k=1.0).item() == pytest.approx(0.0204 / 3, rel=1e-6)
     with pytest.raises(M.ModelError, match="does not end in"):
         M.pose_loss(heads, torch.zeros(2, 6))

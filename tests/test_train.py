@@ -177,7 +177,11 @@ def test_ddp_two_processes_gloo_match_one_process(data, tmp_path):
 
     init = build(FAST, single.input_shape, dropout=0.0).state_dict()
     assert _states_equal(ddp, init) > 10 * 1e-6  # the step moved the weights ...
-    assert _states_equal(ddp, one) <= 1e-6  # ... exactly as one process on the global batch
+    # ... as one process on the global batch: Adam's first step is +-lr per weight, so only
+    # weights whose gradient sits at rounding level (summed in another order) may differ
+    diff = torch.cat([(ddp[k].double() - one[k].double()).abs().flatten() for k in ddp])
+    assert (diff > 1e-6).double().mean().item() < 1e-3, (diff > 1e-6).double().mean().item()
+    assert diff.max().item() <= 2 * cfg.train.lr
 
 
 def test_kfold_partitions_sequences_and_blocks():

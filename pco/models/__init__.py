@@ -3,7 +3,7 @@
     model = pco.models.build("deeppco", (2, 16, 256))
     pred = model(x)                 # (B, 6): [tx, ty, tz, ex, ey, ez]
     heads = model(x, heads=True)    # (2, B, 6): translation sub-net, FlowNet sub-net
-    loss = pose_loss(heads, y)      # Eq. 6, k = 100, averaged over the heads
+    loss = pose_loss(heads, y)      # Eq. 6, k = 100, summed over the heads
 
 ``ENCODING[name]`` says which encoding feeds a model and ``input_shape(name,
 cfg.encoding)`` gives the shape of one sample, so a trainer can go from a

@@ -33,10 +33,14 @@ def conv_leaky(c_in: int, c_out: int, kernel: int, stride: int = 1) -> nn.Sequen
     """Conv2d + LeakyReLU with 'same'-style padding (k-1)//2, as FlowNet builds its layers.
 
     A ``Sequential`` so the state-dict keys read ``convX.0.weight`` like FlowNetPytorch's.
+    Initialised as FlowNetPytorch does, ``kaiming_normal_(w, 0.1)`` and zero bias: variance
+    preserving through Leaky ReLU 0.1. PyTorch's default (``Var w = 1 / (3 fan_in)``)
+    shrinks the activations' second moment ~6x per layer: 1e-8 after FlowNetS's ten.
     """
-    return nn.Sequential(
-        nn.Conv2d(c_in, c_out, kernel, stride=stride, padding=(kernel - 1) // 2), leaky()
-    )
+    conv = nn.Conv2d(c_in, c_out, kernel, stride=stride, padding=(kernel - 1) // 2)
+    nn.init.kaiming_normal_(conv.weight, a=0.1)
+    nn.init.zeros_(conv.bias)
+    return nn.Sequential(conv, leaky())
 
 
 def _per_axis(value, n: int) -> tuple[int, ...]:

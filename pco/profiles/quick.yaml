@@ -13,9 +13,9 @@ encoding:
   grid_size: [32, 32, 8]
   grid_points: 4
 train:
-  epochs: 12                        # translation starts to learn near step 650 (epoch 7): measured
+  epochs: 8                         # x4 data per epoch (reversed, mirrored): ~1,600 steps
   batch_size: 32                    # more samples/s on a CPU than the paper's 8
-  lr: 0.0001                        # the paper's: 5e-4 made FlowNetS diverge in epoch 3 (measured)
-  lr_step: 6                        # halved once in the run (the paper: twice over 30 epochs)
+  lr: 0.0003                        # 4x the paper's batch, ~3x its rate (5e-4 diverged FlowNetS)
+  lr_step: 5                        # halved once, for the last 3 epochs
   num_workers: 0
   seeds: [0, 1]                     # Tables II/III: two seeds show the spread; paper: five

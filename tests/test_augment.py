@@ -1,0 +1,101 @@
+"""pco.augment: the mirrored drive, pose and encodings, against encoding a mirrored scan."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from pco.augment import AugmentError, Mirrored, mirror_input, mirror_target
+from pco.encodings import panoramic, pointgrid, pointnet_input
+from pco.geometry import from_6dof, to_6dof
+
+S = np.diag([1.0, -1.0, 1.0, 1.0])  # the reflection y -> -y, homogeneous
+H, W, UP, DOWN = 16, 256, 2.0, -24.9
+
+
+def _mirror_points(points):
+    out = points.copy()
+    out[:, 1] *= -1
+    return out
+
+
+def test_mirrored_pose_is_s_t_s():
+    rng = np.random.default_rng(0)
+    v = np.concatenate([rng.normal(0, 1, (50, 3)), rng.normal(0, 0.2, (50, 3))], 1)
+    expected = to_6dof(S @ from_6dof(v) @ S)
+    got = mirror_target(torch.tensor(v)).numpy()
+    assert np.abs(got - expected).max() < 1e-12
+
+
+def test_mirrored_panorama_is_the_panorama_of_the_mirrored_scan():
+    rng = np.random.default_rng(1)
+    # one point per pixel centre, so no point sits on a pixel border
+    rows, cols = rng.integers(0, H, 400), rng.permutation(W * H)[:400] % W
+    theta = np.pi - (cols + 0.5) * 2 * np.pi / W
+    phi = np.deg2rad(UP - (rows + 0.5) * (UP - DOWN) / H)
+    r = rng.uniform(3, 90, 400)
+    xyz = np.stack([r * np.cos(phi) * np.cos(theta), r * np.cos(phi) * np.sin(theta),
+                    r * np.sin(phi)], 1)
+    points = np.concatenate([xyz, np.zeros((400, 1))], 1).astype(np.float32)
+    kw = dict(height=H, width=W, fov_up=UP, fov_down=DOWN)
+    image, mirrored = panoramic(points, **kw), panoramic(_mirror_points(points), **kw)
+    assert (image > 0).sum() > 300  # the test covers many pixels
+    flipped = mirror_input(torch.tensor(image[None, None]), "panoramic")[0, 0].numpy()
+    assert np.array_equal(flipped, mirrored)
+
+
+def test_mirrored_pointnet_input_negates_y_only():
+    rng = np.random.default_rng(2)
+    points = np.concatenate([rng.normal(0, 10, (500, 3)), np.zeros((500, 1))], 1)
+    x = torch.tensor(pointnet_input(points.astype(np.float32), 128, seed=0))[None, None]
+    out = mirror_input(x, "pointnet")
+    assert torch.equal(out[..., 1], -x[..., 1])
+    assert torch.equal(out[..., [0, 2]], x[..., [0, 2]])
+
+
+def test_mirrored_pointgrid_is_the_grid_of_the_mirrored_scan():
+    size, extent = (8, 8, 2), (-8.0, 8.0, -8.0, 8.0, -1.0, 1.0)
+    rng = np.random.default_rng(3)
+    cells = rng.permutation(8 * 8 * 2)[:60]  # one point in each of 60 distinct cells
+    ix, iy, iz = np.unravel_index(cells, size)
+    local = rng.uniform(0.1, 0.9, (60, 3))
+    xyz = (np.stack([ix, iy, iz], 1) + local) * [2.0, 2.0, 1.0] + [-8.0, -8.0, -1.0]
+    points = np.concatenate([xyz, np.zeros((60, 1))], 1).astype(np.float32)
+    kw = dict(grid_size=size, grid_points=1, grid_extent=extent, seed=0)
+    grid, mirrored = pointgrid(points, **kw), pointgrid(_mirror_points(points), **kw)
+    pair = torch.tensor(np.concatenate([grid, grid]))[None]  # (1, 2C, X, Y, Z)
+    out = mirror_input(pair, "pointgrid", extent)[0].numpy()
+    c = grid.shape[0]
+    assert np.allclose(out[:c], mirrored, atol=1e-5) and np.allclose(out[c:], mirrored, atol=1e-5)
+    with pytest.raises(AugmentError, match="grid_extent symmetric in y"):
+        mirror_input(pair, "pointgrid", (-8.0, 8.0, -4.0, 8.0, -1.0, 1.0))
+
+
+class _Pairs(torch.utils.data.Dataset):
+    def __init__(self):
+        self.x = torch.arange(5 * 2 * 2 * 3, dtype=torch.float32).reshape(5, 2, 2, 3)
+        self.y = torch.arange(30, dtype=torch.float32).reshape(5, 6)
+
+    def __len__(self):
+        return 5
+
+    def __getitem__(self, i):
+        return self.x[i], self.y[i]
+
+    def __getitems__(self, idx):
+        return [self[i] for i in idx]
+
+
+def test_mirrored_dataset_appends_every_item_mirrored():
+    base = _Pairs()
+    ds = Mirrored(base, "panoramic")
+    assert len(ds) == 10
+    x, y = ds[7]
+    assert torch.equal(x, base.x[2].flip(-1))
+    assert torch.equal(y, base.y[2] * torch.tensor([1.0, -1, 1, -1, 1, -1]))
+    batch = ds.__getitems__([7, 1, 9])
+    for (bx, by), i in zip(batch, (7, 1, 9)):
+        assert torch.equal(bx, ds[i][0]) and torch.equal(by, ds[i][1])
+    with pytest.raises(IndexError, match="out of range"):
+        ds[10]
