@@ -125,37 +125,43 @@ def planned_runs(cfg) -> list[tuple[str, int]]:
     return list(dict.fromkeys(runs))
 
 
-def estimate_seconds(cfg, device) -> tuple[float, float]:
-    """(seconds for every planned training, DeepPCO samples/s) from a few timed steps here.
+def estimate_seconds(cfg, device) -> tuple[float, dict]:
+    """(seconds for every planned training, model -> samples/s) from timed steps here.
 
-    DeepPCO stands in for every model (the baselines are of similar cost or cheaper),
-    so this is an order of magnitude, printed before a long run starts.
+    Each planned model takes three timed optimizer steps on a random batch of its own
+    input shape; its epochs cost its training samples (augmented copies included) at
+    that rate. Validation and evaluation are left out: an estimate to print before a
+    long run starts, not a promise.
     """
     import torch
 
-    from pco.models import build, pose_loss
-    from pco.training_data import sample_counts
+    from pco.models import build, input_shape, pose_loss
+    from pco.training_data import sample_counts, window_for
 
-    e, t = cfg.encoding, cfg.train
-    model = build("deeppco", (2, e.height, e.width)).to(device)
-    opt = torch.optim.Adam(model.parameters(), lr=t.lr)
-    x = torch.rand(t.batch_size, 2, e.height, e.width, device=device)
-    y = torch.zeros(t.batch_size, 6, device=device)
-    times = []
-    for _ in range(4):
-        start = time.perf_counter()
-        loss = pose_loss(model(x, heads=True), y, t.k)
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-        if device.type == "cuda":
-            torch.cuda.synchronize()
-        times.append(time.perf_counter() - start)
-    per_s = t.batch_size / float(np.median(times[1:]))
-    pairs = sum(sample_counts(cfg, "deeppco", cfg.data.train, 1).values())
+    t, runs = cfg.train, planned_runs(cfg)
     copies = (2 if t.reverse_aug else 1) * (2 if t.mirror_aug else 1)
-    samples = pairs * copies * t.epochs * len(planned_runs(cfg))
-    return samples / per_s, per_s
+    rates, seconds = {}, 0.0
+    for name in dict.fromkeys(m for m, _ in runs):
+        window = window_for(name, cfg)
+        shape = input_shape(name, cfg.encoding, window=window)
+        model = build(name, shape).to(device)
+        opt = torch.optim.Adam(model.parameters(), lr=t.lr)
+        x = torch.rand(t.batch_size, *shape, device=device)
+        y = torch.zeros(t.batch_size, *((window, 6) if window > 1 else (6,)), device=device)
+        times = []
+        for _ in range(4):
+            start = time.perf_counter()
+            loss = pose_loss(model(x, heads=True), y, t.k)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            if device.type == "cuda":
+                torch.cuda.synchronize()
+            times.append(time.perf_counter() - start)
+        rates[name] = t.batch_size / float(np.median(times[1:]))
+        samples = sum(sample_counts(cfg, name, cfg.data.train, window).values()) // window
+        seconds += sum(m == name for m, _ in runs) * samples * copies * t.epochs / rates[name]
+    return seconds, rates
 
 
 def _atomic_text(path: Path, text: str) -> None:
@@ -315,9 +321,11 @@ def reproduce(profile: str | None = None, kitti_root: str | None = None, fresh: 
         for encoding in sorted(set(ENCODING.values())):
             build_cache(cfg, encoding, cfg.data.sequences, progress=True)
     with step("time estimate"):
-        seconds, per_s = estimate_seconds(cfg, device)
-        print(f"      DeepPCO trains at {per_s:.0f} samples/s here: about {seconds / 60:.0f} min "
-              f"for {len(runs)} trainings (finished runs are reused)", flush=True)
+        seconds, rates = estimate_seconds(cfg, device)
+        print("      samples/s here: " + ", ".join(f"{m} {r:.0f}" for m, r in rates.items()),
+              flush=True)
+        print(f"      about {seconds / 60:.0f} min for {len(runs)} trainings (finished runs are "
+              "reused)", flush=True)
     with step(f"training {len(runs)} runs"):
         run_dirs = {}
         for i, (model, seed) in enumerate(runs, 1):

@@ -26,7 +26,7 @@ def _model_sizes():
         encoding = load_config(profile).encoding
         for name in M.names():
             shape = M.input_shape(name, encoding, window=2)
-            if (name, shape) not in seen:  # quick's panoramic pair is tiny's 16x256
+            if (name, shape) not in seen:  # each distinct shape once
                 seen.add((name, shape))
                 cases.append(pytest.param(name, profile, shape, id=f"{name}-{profile}"))
     return cases
