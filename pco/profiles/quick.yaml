@@ -1,5 +1,5 @@
 # quick (default): a laptop CPU. Sizes chosen for a 2-core CPU: the exact FlowNetS encoder
-# costs ~2 GMAC per 16x512 training sample, about 40 DeepPCO samples/s on 2 cores.
+# dominates DeepPCO: 25-28 samples/s at 16x512 on 2 cores (measured), ~4 min an epoch.
 name: quick
 data:
   sequences: ["00", "01", "02", "03", "04", "05", "06", "07", "08", "09", "10"]
