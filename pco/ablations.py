@@ -1,4 +1,4 @@
-"""The ablations of Section V-E as tables: run-to-run statistics, Table II, Table III.
+"""The ablations of Section V-F as tables: run-to-run statistics, Table II, Table III.
 
 Every function takes ``runs``: model -> [one result per seed], each result
 mapping sequence -> metrics dict (``pco.experiments.model_results``' output, and
@@ -24,7 +24,7 @@ from pco.tables import HEADERS
 
 #: the two numbers of Tables II and III: per-frame RMSE of translation (m) and orientation (deg)
 METRICS = ("t_rel_m", "r_rel_deg")
-#: Section V-E a): which sub-network the paper finds better at which half of the pose
+#: Section V-F a): which sub-network the paper finds better at which half of the pose
 PAPER_READING = {"t_rel_m": "translation_subnet", "r_rel_deg": "flownet_subnet"}
 
 
@@ -113,7 +113,7 @@ def table_ii(runs: dict, models=("translation_subnet", "flownet_subnet"), sequen
 
 
 def specialisation(runs: dict, sequences=None, reading=PAPER_READING):
-    """Section V-E a)'s reading checked per (sequence, metric), from the means and per seed.
+    """Section V-F a)'s reading checked per (sequence, metric), from the means and per seed.
 
     ``reading`` maps a metric to the model the paper finds better (lower) on it; the other
     model of the pair is its rival. ``holds`` compares the means; ``seeds holding`` counts the

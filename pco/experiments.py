@@ -14,7 +14,7 @@ and its metrics log holds every epoch; a matching unfinished run is resumed.
 
 Table II's individual sub-networks come out of the DeepPCO runs. The paper
 "segmented our parallel architecture to two individual networks but kept all
-the parameters and hyperparameter settings unchanged" (Section VI). The two
+the parameters and hyperparameter settings unchanged" (Section V-F). The two
 sub-networks share no weight, the loss is a sum over them (Eq. 6 per head)
 and Adam updates each weight from its own gradient alone. So training DeepPCO
 with seed s *is* training each sub-network alone on the full 6-DoF target, at
@@ -160,13 +160,6 @@ def predict_sequence(model: torch.nn.Module, cfg: Config, model_name: str, seque
     the last window ends at the last pair, and only its new pairs are kept.
     ``head``: the full 6-DoF output of one sub-network (``model(x, heads=True)[head]``).
     """
-    if head is not None:
-        return _predict_pairs(lambda x: model(x, heads=True)[head], model, cfg, model_name,
-                              sequence, batch_size)
-    return _predict_pairs(model, model, cfg, model_name, sequence, batch_size)
-
-
-def _predict_pairs(forward, model, cfg, model_name, sequence, batch_size) -> np.ndarray:
     from pco.dataset import PairDataset, build_cache
     from pco.training_data import encoding_of, window_for
 
@@ -175,6 +168,7 @@ def _predict_pairs(forward, model, cfg, model_name, sequence, batch_size) -> np.
     ds = PairDataset(cfg, [sequence], encoding_of(model_name), window=window)
     device = next(model.parameters()).device
     model.eval()
+    forward = model if head is None else (lambda x: model(x, heads=True)[head])
     n_pairs = len(ds.poses(sequence)) - 1
     if window == 1:
         index = ds.indices(sequence)
@@ -203,7 +197,8 @@ def evaluate_run(cfg: Config, model_name: str, run_dir: Path, sequences=None) ->
     from pco.evaluate import evaluate_predictions, write_kitti_trajectory
 
     trained = json.loads((Path(run_dir) / "run.json").read_text()).get("model", model_name)
-    head = SUBNETWORKS.get(model_name) if trained == "deeppco" != model_name else None
+    # a sub-network's name on a DeepPCO run: that sub-network's head; anything else: the model
+    head = SUBNETWORKS.get(model_name) if trained == "deeppco" else None
     suffix = "" if head is None else f"-{model_name}"
     results, model = {}, None
     for seq in sequences or cfg.data.test:
