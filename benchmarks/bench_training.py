@@ -2,8 +2,9 @@
 
 Issue 5: the loader must never be the bottleneck, i.e. iterating the DataLoader
 over the encoded cache (no model) must give at least 5x the samples/s that
-training DeepPCO does, at the quick profile's sizes (16x256 panoramic pairs,
-batch 32). The model is timed on in-memory batches with the trainer's own step
+training DeepPCO does, at the quick profile's sizes (16x512 panoramic pairs,
+batch 32), in the precision ``train.amp`` picks here (bfloat16 autocast on a CPU
+with native bf16, beside float32 for the ratio). The model is timed on in-memory batches with the trainer's own step
 (``pco.train.train_one_epoch``) so that loading plays no part in its figure; the
 loader is timed on the tiny profile's cache encoded at the quick profile's image
 size (same bytes per sample; the quick dataset itself takes minutes to generate).
@@ -20,7 +21,8 @@ import torch
 from torch.utils.data import DataLoader
 
 
-def model_samples_per_s(name: str, shape: tuple, batch: int, steps: int, cfg) -> float:
+def model_samples_per_s(name: str, shape: tuple, batch: int, steps: int, cfg,
+                        amp_dtype=None) -> float:
     from pco.models import build
     from pco.train import _adam, _default_options, train_one_epoch
 
@@ -30,8 +32,9 @@ def model_samples_per_s(name: str, shape: tuple, batch: int, steps: int, cfg) ->
     y_shape = (batch, shape[0], 6) if name == "deepvo" else (batch, 6)
     batches = [(torch.rand(batch, *shape), 0.1 * torch.randn(y_shape)) for _ in range(steps)]
     device = torch.device("cpu")
-    train_one_epoch(model, batches[:1], optimizer, k=cfg.train.k, device=device)  # warm-up
-    stats = train_one_epoch(model, batches, optimizer, k=cfg.train.k, device=device)
+    run = dict(k=cfg.train.k, device=device, amp_dtype=amp_dtype)
+    train_one_epoch(model, batches[:1], optimizer, **run)  # warm-up
+    stats = train_one_epoch(model, batches, optimizer, **run)
     return stats["samples_per_s"]
 
 
@@ -69,9 +72,16 @@ def main() -> None:
         from pco.models import DEEPVO_WINDOW
 
         shape = (DEEPVO_WINDOW, *shape)
-    model = model_samples_per_s(args.model, shape, batch, args.steps, quick)
+    from pco.train import mixed_precision
+
+    amp = mixed_precision(torch.device("cpu"))  # what train.amp uses here
+    fp32 = model_samples_per_s(args.model, shape, batch, args.steps, quick)
+    model = model_samples_per_s(args.model, shape, batch, args.steps, quick, amp) if amp else fp32
     print(f"threads: {torch.get_num_threads()}, batch {batch}, input {shape}")
-    print(f"{args.model} training (forward + backward + Adam): {model:10.1f} samples/s")
+    print(f"{args.model} training (forward + backward + Adam), float32: {fp32:10.1f} samples/s")
+    if amp:
+        print(f"{args.model} training, {str(amp).removeprefix('torch.')} autocast (train.amp): "
+              f"{model:10.1f} samples/s, {model / fp32:.2f}x float32")
     print(f"loader alone, PairDataset {x_shape}:   {loader:10.1f} samples/s")
     ratio = loader / model
     print(f"ratio loader / model: {ratio:.1f}x (target >= 5x: "

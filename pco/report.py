@@ -129,13 +129,15 @@ def estimate_seconds(cfg, device) -> tuple[float, dict]:
     """(seconds for every planned training, model -> samples/s) from timed steps here.
 
     Each planned model takes three timed optimizer steps on a random batch of its own
-    input shape; its epochs cost its training samples (augmented copies included) at
-    that rate. Validation and evaluation are left out: an estimate to print before a
-    long run starts, not a promise.
+    input shape, in the trainer's precision (``pco.train.mixed_precision``) and with its
+    Adam; its epochs cost its training samples (augmented copies included) at that rate.
+    Validation and evaluation are left out: an estimate to print before a long run
+    starts, not a promise.
     """
     import torch
 
     from pco.models import build, input_shape, pose_loss
+    from pco.train import _adam, mixed_precision
     from pco.training_data import sample_counts, window_for
 
     t, runs = cfg.train, planned_runs(cfg)
@@ -145,13 +147,16 @@ def estimate_seconds(cfg, device) -> tuple[float, dict]:
         window = window_for(name, cfg)
         shape = input_shape(name, cfg.encoding, window=window)
         model = build(name, shape).to(device)
-        opt = torch.optim.Adam(model.parameters(), lr=t.lr)
+        opt = _adam(model, t, device)
+        amp = mixed_precision(device) if t.amp else None
         x = torch.rand(t.batch_size, *shape, device=device)
         y = torch.zeros(t.batch_size, *((window, 6) if window > 1 else (6,)), device=device)
         times = []
         for _ in range(4):
             start = time.perf_counter()
-            loss = pose_loss(model(x, heads=True), y, t.k)
+            with torch.autocast(device.type, dtype=amp or torch.float32, enabled=amp is not None):
+                heads = model(x, heads=True)
+            loss = pose_loss(heads.float(), y, t.k)
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -304,7 +309,12 @@ def reproduce(profile: str | None = None, kitti_root: str | None = None, fresh: 
         os.environ["PCO_KITTI_ROOT"] = kitti_root
     cfg = load_config(profile)
     device = torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    device_name = torch.cuda.get_device_name(0) if device.type == "cuda" else "CPU"
+    from pco.train import mixed_precision
+
+    amp = mixed_precision(device) if cfg.train.amp else None
+    device_name = (torch.cuda.get_device_name(0) if device.type == "cuda"
+                   else f"CPU, {torch.get_num_threads()} threads")
+    device_name += f", training in {str(amp).removeprefix('torch.') if amp else 'float32'}"
     results_root = Path(results_dir) if results_dir else cfg.results_dir
     out = results_root / datetime.now().strftime("%Y%m%d-%H%M%S")
     runs = planned_runs(cfg)

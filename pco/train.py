@@ -50,7 +50,7 @@ from pco.splits import Split, tail_split
 from pco.training_data import make_datasets, prepare_data, sample_counts, window_for
 
 __all__ = ["Run", "TrainError", "cli", "evaluate_loss", "fit", "load_model", "pose_loss",
-           "read_metrics", "train_one_epoch"]
+           "mixed_precision", "read_metrics", "train_one_epoch"]
 
 
 @dataclass
@@ -84,9 +84,13 @@ def pose_loss(pred: torch.Tensor, target: torch.Tensor, k: float) -> torch.Tenso
 
 
 def train_one_epoch(model, loader, optimizer, *, k: float, device: torch.device,
-                    scaler=None, amp: bool = False, max_steps: int | None = None,
-                    bar=None, channels_last: bool = False) -> dict:
-    """One pass over ``loader``: returns mean loss, samples seen and their samples/s."""
+                    scaler=None, amp_dtype: torch.dtype | None = None,
+                    max_steps: int | None = None, bar=None,
+                    channels_last: bool = False) -> dict:
+    """One pass over ``loader``: returns mean loss, samples seen and their samples/s.
+
+    ``amp_dtype``: the autocast type of the forward pass (``mixed_precision``), None: float32.
+    """
     layout = torch.channels_last if channels_last else torch.contiguous_format
     model.train()
     total, seen, start = torch.zeros((), device=device), 0, time.perf_counter()
@@ -95,7 +99,8 @@ def train_one_epoch(model, loader, optimizer, *, k: float, device: torch.device,
             break
         x = x.to(device, non_blocking=True, memory_format=layout)
         y = y.to(device, non_blocking=True)
-        with torch.autocast(device_type=device.type, dtype=torch.float16, enabled=amp):
+        with torch.autocast(device_type=device.type, dtype=amp_dtype or torch.float32,
+                            enabled=amp_dtype is not None):
             heads = model(x, heads=True)  # (H, B, 6): every supervised sub-network
         loss = pose_loss(heads.float(), y, k)  # the loss in float32 even under AMP
         optimizer.zero_grad(set_to_none=True)
@@ -183,20 +188,22 @@ def fit(cfg: Config, model_name: str, *, runs_dir: Path | str | None = None,
                    verbose and rank == 0)
     if not resume:  # a resumed model brings its own statistics in its state dict
         model.set_input_normalization(*input_statistics(train_ds))
-    amp = bool(t.amp and dev.type == "cuda")  # mixed precision only where it pays: CUDA
-    channels_last = amp and len(input_shape) == 3  # NHWC suits tensor cores; 2-D pairs only
+    amp_dtype = mixed_precision(dev) if t.amp else None
+    # NHWC suits tensor cores (2-D pairs only); on a CPU it was slower in bf16 (measured)
+    channels_last = dev.type == "cuda" and amp_dtype is not None and len(input_shape) == 3
     model.to(dev)
     if channels_last:
         model.to(memory_format=torch.channels_last)
     optimizer = _adam(model, t, dev)
     scheduler = torch.optim.lr_scheduler.StepLR(optimizer, step_size=t.lr_step, gamma=t.lr_gamma)
-    scaler = torch.amp.GradScaler("cuda") if amp else None
+    scaler = torch.amp.GradScaler("cuda") if amp_dtype == torch.float16 else None
 
     start_epoch, best_val, best_epoch, history, best_state = 0, None, 0, [], None
     links = run_dir is None  # an explicit folder (a CV fold, a test) gets no latest links
     meta = {"model": model_name, "input_shape": list(input_shape), "window": window,
             "options": options, "train_sequences": sequences, "split": split.to_dict(),
-            "world_size": world, "device": str(dev), "amp": amp}
+            "world_size": world, "device": str(dev),
+            "amp": str(amp_dtype).removeprefix("torch.") if amp_dtype else None}
     if resume:
         if run_dir is None:
             raise TrainError("resume=True needs run_dir (the run folder to continue)")
@@ -223,7 +230,9 @@ def fit(cfg: Config, model_name: str, *, runs_dir: Path | str | None = None,
         rewrite_metrics(run_dir / "metrics.jsonl", history)  # drops epochs past the checkpoint
         if verbose:
             n_train, n_val = len(train_ds), len(val_ds) if val_ds is not None else 0
+            precision = meta["amp"] or "float32"
             print(f"run folder: {run_dir}\ntraining {model_name} {input_shape} on {dev}"
+                  f" in {precision}"
                   f" x{world}: {n_train} training / {n_val} validation samples,"
                   f" epochs {start_epoch + 1}-{t.epochs}", flush=True)
 
@@ -243,7 +252,7 @@ def fit(cfg: Config, model_name: str, *, runs_dir: Path | str | None = None,
         with tqdm(total=total, desc=f"epoch {epoch + 1}/{t.epochs}", unit="batch",
                   disable=not show, leave=False) as bar:
             stats = train_one_epoch(net, loader, optimizer, k=t.k, device=dev, scaler=scaler,
-                                    amp=amp, max_steps=max_steps, bar=bar,
+                                    amp_dtype=amp_dtype, max_steps=max_steps, bar=bar,
                                     channels_last=channels_last)
         train_loss = dist_.all_mean(stats["loss"])
         val = (evaluate_loss(model, val_ds, k=t.k, device=dev, rank=rank, world=world)
@@ -284,6 +293,22 @@ def fit(cfg: Config, model_name: str, *, runs_dir: Path | str | None = None,
     return Run(dir=run_dir if rank == 0 else None, model_name=model_name, model=model,
                history=history, best_epoch=best_epoch, best_val=best_val,
                input_shape=input_shape, split=split, replica_max_diff=diff)
+
+
+def mixed_precision(device: torch.device) -> torch.dtype | None:
+    """The autocast type ``train.amp`` uses on ``device``, None where it would not pay.
+
+    float16 (with a gradient scaler) on CUDA; bfloat16 on a CPU that computes it natively
+    (AMX or AVX512-BF16: 1.9x DeepPCO's samples/s on 2 cores, benchmarks/bench_training.py);
+    float32 elsewhere, where bfloat16 is emulated and slower. Weights, the loss of Eq. (6)
+    and Adam stay float32 either way.
+    """
+    if device.type == "cuda":
+        return torch.float16
+    if device.type == "cpu" and torch.backends.mkldnn.is_available() \
+            and torch.ops.mkldnn._is_mkldnn_bf16_supported():
+        return torch.bfloat16
+    return None
 
 
 def _adam(model: nn.Module, t, dev: torch.device) -> torch.optim.Adam:

@@ -72,6 +72,48 @@ def test_loss_falls_on_tiny(data, tmp_path):
     assert run.train_losses[-1] < run.train_losses[0]
 
 
+BF16 = torch.backends.mkldnn.is_available() and torch.ops.mkldnn._is_mkldnn_bf16_supported()
+
+
+def test_mixed_precision_per_device():
+    from pco.train import mixed_precision
+
+    assert mixed_precision(torch.device("cuda")) == torch.float16  # with the gradient scaler
+    assert mixed_precision(torch.device("cpu")) == (torch.bfloat16 if BF16 else None)
+
+
+@pytest.mark.skipif(not BF16, reason="this CPU has no native bfloat16 (AMX / AVX512-BF16)")
+def test_bf16_deeppco_forward_matches_float32():
+    """bf16 autocast keeps DeepPCO's output within 2% (relative RMS) of float32."""
+    from pco.models import build
+
+    torch.manual_seed(0)
+    model = build("deeppco", (2, 16, 128)).eval()
+    x = torch.rand(4, 2, 16, 128)
+    with torch.no_grad():
+        ref = model(x, heads=True)
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            low = model(x, heads=True).float()
+    rel = ((low - ref).norm() / ref.norm()).item()
+    print(f"bf16 vs float32 DeepPCO heads: relative RMS difference {rel:.4f}")
+    assert 0 < rel < 0.02  # 0: autocast did nothing
+
+
+@pytest.mark.skipif(not BF16, reason="this CPU has no native bfloat16 (AMX / AVX512-BF16)")
+def test_bf16_training_records_its_precision_and_learns(data, tmp_path):
+    """train.amp on a bf16 CPU: run.json says bfloat16, the loss falls as in float32."""
+    losses = {}
+    for amp in (True, False):
+        cfg = _cfg(**{"train.epochs": 3, "train.lr": 5e-4, "train.amp": amp})
+        run = fit(cfg, FAST, run_dir=tmp_path / str(amp), progress=False, verbose=False)
+        meta = json.loads((run.dir / "run.json").read_text())
+        assert meta["amp"] == ("bfloat16" if amp else None)
+        losses[amp] = run.train_losses
+    print(f"epoch losses bf16 {losses[True]}, float32 {losses[False]}")
+    assert losses[True][-1] < 0.9 * losses[True][0]
+    assert abs(losses[True][-1] - losses[False][-1]) < 0.2 * losses[False][-1]
+
+
 def test_run_folder(data, tmp_path):
     cfg = _cfg(**{"train.epochs": 2})
     run = fit(cfg, FAST, runs_dir=tmp_path, progress=False, verbose=False)

@@ -1,5 +1,6 @@
 # quick (default): a laptop CPU. Sizes chosen for a 2-core CPU: the exact FlowNetS encoder
-# dominates DeepPCO: 25-28 samples/s at 16x512 on 2 cores (measured), ~4 min an epoch.
+# dominates DeepPCO: 48-83 samples/s at 16x512 on 2 cores in bfloat16 (train.amp on a CPU
+# with AMX; float32 ~50), 90-150 s an epoch (measured over 8 epochs).
 name: quick
 data:
   sequences: ["00", "01", "02", "03", "04", "05", "06", "07", "08", "09", "10"]
