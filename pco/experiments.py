@@ -85,6 +85,11 @@ def find_run(cfg: Config, model_name: str, runs_dir: Path | str | None = None
     return None, False
 
 
+def finished(cfg: Config, model_name: str, seed: int | None = None) -> bool:
+    """Whether a finished run of ``model_name`` on ``cfg`` (at ``seed``) is there to reuse."""
+    return find_run(_with_seed(cfg, seed), training_model(model_name))[1]
+
+
 def data_mtime(cfg: Config, sequences) -> float:
     """When the newest of these sequences' ground truth and scans was written (0 if none)."""
     times = [0.0]

@@ -125,8 +125,11 @@ def planned_runs(cfg) -> list[tuple[str, int]]:
     return list(dict.fromkeys(runs))
 
 
-def estimate_seconds(cfg, device) -> tuple[float, dict]:
-    """(seconds for every planned training, model -> samples/s) from timed steps here.
+def estimate_seconds(cfg, device, runs: list[tuple[str, int]] | None = None
+                     ) -> tuple[float, dict]:
+    """(seconds for the trainings ``runs``, model -> samples/s) from timed steps here.
+
+    ``runs``: (model, seed) pairs, default ``planned_runs(cfg)``; only their models are timed.
 
     Each planned model takes three timed optimizer steps on a random batch of its own
     input shape, in the trainer's precision (``pco.train.mixed_precision``) and with its
@@ -140,7 +143,8 @@ def estimate_seconds(cfg, device) -> tuple[float, dict]:
     from pco.train import _adam, mixed_precision
     from pco.training_data import sample_counts, window_for
 
-    t, runs = cfg.train, planned_runs(cfg)
+    t = cfg.train
+    runs = planned_runs(cfg) if runs is None else list(runs)
     copies = (2 if t.reverse_aug else 1) * (2 if t.mirror_aug else 1)
     rates, seconds = {}, 0.0
     for name in dict.fromkeys(m for m, _ in runs):
@@ -331,11 +335,13 @@ def reproduce(profile: str | None = None, kitti_root: str | None = None, fresh: 
         for encoding in sorted(set(ENCODING.values())):
             build_cache(cfg, encoding, cfg.data.sequences, progress=True)
     with step("time estimate"):
-        seconds, rates = estimate_seconds(cfg, device)
-        print("      samples/s here: " + ", ".join(f"{m} {r:.0f}" for m, r in rates.items()),
-              flush=True)
-        print(f"      about {seconds / 60:.0f} min for {len(runs)} trainings (finished runs are "
-              "reused)", flush=True)
+        todo = [(m, s) for m, s in runs if not ex.finished(cfg, m, s)]  # the rest is reused
+        seconds, rates = estimate_seconds(cfg, device, todo)
+        if rates:
+            print("      samples/s here: " + ", ".join(f"{m} {r:.0f}" for m, r in rates.items()),
+                  flush=True)
+        print(f"      about {seconds / 60:.0f} min for the {len(todo)} of {len(runs)} trainings "
+              "not finished yet", flush=True)
     with step(f"training {len(runs)} runs"):
         run_dirs = {}
         for i, (model, seed) in enumerate(runs, 1):

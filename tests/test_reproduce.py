@@ -30,6 +30,25 @@ def test_every_step_is_reported(results):
     for step in ("[1/8] data", "[2/8] encoded caches", "[4/8] training", "[5/8] evaluation",
                  "[7/8] notebooks", "[8/8] REPORT.md"):
         assert step in stdout
+    assert "trainings not finished yet" in stdout  # the time estimate, before training
+
+
+def test_estimate_times_only_the_runs_asked_for(tiny_root):
+    import torch
+
+    from pco.config import load_config
+    from pco.report import estimate_seconds
+
+    from pco.training_data import sample_counts
+
+    cfg = load_config("tiny")
+    assert estimate_seconds(cfg, torch.device("cpu"), []) == (0.0, {})
+    # seconds x samples/s = the samples those runs train on: 2 seeds, reversed + mirrored copies
+    samples = sum(sample_counts(cfg, "two_stream", cfg.data.train, 1).values())
+    runs = [("two_stream", 0), ("two_stream", 1)]
+    seconds, rates = estimate_seconds(cfg, torch.device("cpu"), runs)
+    assert list(rates) == ["two_stream"] and rates["two_stream"] > 0
+    assert seconds * rates["two_stream"] == pytest.approx(2 * samples * 4 * cfg.train.epochs)
 
 
 @pytest.mark.parametrize("name", TABLES)
