@@ -90,7 +90,7 @@ class TrainConfig:
     seed: int = 0
     seeds: list[int] = field(default_factory=lambda: [0, 1, 2, 3, 4])  # ablation repeats
     flownet_weights: str | None = None  # FlowNetS checkpoint for transfer learning
-    amp: bool = True  # mixed precision: fp16 on CUDA, bf16 on a CPU with native bf16
+    amp: bool = True  # mixed precision where it pays and is exact enough (train.mixed_precision)
 
 
 @dataclass

@@ -152,7 +152,7 @@ def estimate_seconds(cfg, device, runs: list[tuple[str, int]] | None = None
         shape = input_shape(name, cfg.encoding, window=window)
         model = build(name, shape).to(device)
         opt = _adam(model, t, device)
-        amp = mixed_precision(device) if t.amp else None
+        amp = mixed_precision(device, model) if t.amp else None
         x = torch.rand(t.batch_size, *shape, device=device)
         y = torch.zeros(t.batch_size, *((window, 6) if window > 1 else (6,)), device=device)
         times = []

@@ -188,7 +188,7 @@ def fit(cfg: Config, model_name: str, *, runs_dir: Path | str | None = None,
                    verbose and rank == 0)
     if not resume:  # a resumed model brings its own statistics in its state dict
         model.set_input_normalization(*input_statistics(train_ds))
-    amp_dtype = mixed_precision(dev) if t.amp else None
+    amp_dtype = mixed_precision(dev, model) if t.amp else None
     # NHWC suits tensor cores (2-D pairs only); on a CPU it was slower in bf16 (measured)
     channels_last = dev.type == "cuda" and amp_dtype is not None and len(input_shape) == 3
     model.to(dev)
@@ -295,20 +295,27 @@ def fit(cfg: Config, model_name: str, *, runs_dir: Path | str | None = None,
                input_shape=input_shape, split=split, replica_max_diff=diff)
 
 
-def mixed_precision(device: torch.device) -> torch.dtype | None:
-    """The autocast type ``train.amp`` uses on ``device``, None where it would not pay.
+def mixed_precision(device: torch.device, model: nn.Module | None = None
+                    ) -> torch.dtype | None:
+    """The autocast type ``train.amp`` uses for ``model`` on ``device``, None: float32.
 
     float16 (with a gradient scaler) on CUDA; bfloat16 on a CPU that computes it natively
-    (AMX or AVX512-BF16: 1.9x DeepPCO's samples/s on 2 cores, benchmarks/bench_training.py);
-    float32 elsewhere, where bfloat16 is emulated and slower. Weights, the loss of Eq. (6)
-    and Adam stay float32 either way.
+    (AMX or AVX512-BF16: 1.9x DeepPCO's samples/s on 2 cores, benchmarks/bench_training.py)
+    for models without batch norm or 3-D convolutions (DeepPCO, its sub-networks, Two-stream,
+    DeepVO); float32 otherwise. Measured on this CPU with torch 2.13.0: oneDNN's bf16 Conv3d
+    returns NaN when the output's last axis is 1 (PointGrid), and batch norm on the batch
+    amplifies bf16 rounding (PointNet's output 36% off float32 at initialisation). Weights,
+    the loss of Eq. (6) and Adam stay float32 either way.
     """
     if device.type == "cuda":
         return torch.float16
-    if device.type == "cpu" and torch.backends.mkldnn.is_available() \
-            and torch.ops.mkldnn._is_mkldnn_bf16_supported():
-        return torch.bfloat16
-    return None
+    if device.type != "cpu" or not torch.backends.mkldnn.is_available() \
+            or not torch.ops.mkldnn._is_mkldnn_bf16_supported():
+        return None
+    unsafe = (nn.Conv3d, nn.modules.batchnorm._BatchNorm)
+    if model is not None and any(isinstance(m, unsafe) for m in model.modules()):
+        return None
+    return torch.bfloat16
 
 
 def _adam(model: nn.Module, t, dev: torch.device) -> torch.optim.Adam:

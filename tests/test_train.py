@@ -76,27 +76,42 @@ BF16 = torch.backends.mkldnn.is_available() and torch.ops.mkldnn._is_mkldnn_bf16
 
 
 def test_mixed_precision_per_device():
+    from pco.models import build
     from pco.train import mixed_precision
 
     assert mixed_precision(torch.device("cuda")) == torch.float16  # with the gradient scaler
     assert mixed_precision(torch.device("cpu")) == (torch.bfloat16 if BF16 else None)
+    for name, shape in (("pointgrid", (14, 16, 16, 4)), ("pointnet", (2, 64, 3)),
+                        ("resnet18", (2, 16, 64))):  # 3-D convs, batch norm: float32 on the CPU
+        assert mixed_precision(torch.device("cpu"), build(name, shape)) is None
+    assert mixed_precision(torch.device("cpu"), build("deeppco", (2, 16, 64))) == \
+        (torch.bfloat16 if BF16 else None)
 
 
-@pytest.mark.skipif(not BF16, reason="this CPU has no native bfloat16 (AMX / AVX512-BF16)")
-def test_bf16_deeppco_forward_matches_float32():
-    """bf16 autocast keeps DeepPCO's output within 2% (relative RMS) of float32."""
-    from pco.models import build
+@pytest.mark.parametrize("name", names())
+def test_every_model_in_the_trainers_precision_matches_float32(name):
+    """Each model's heads under the autocast the trainer picks on this CPU are within 2% (relative
+    RMS) of float32, batch norm in training mode: what caught PointGrid (NaN from oneDNN's bf16
+    Conv3d) and PointNet (36% off) in bfloat16."""
+    from pco.config import load_config
+    from pco.models import build, input_shape
+    from pco.train import mixed_precision
 
+    enc = load_config("tiny").encoding
     torch.manual_seed(0)
-    model = build("deeppco", (2, 16, 128)).eval()
-    x = torch.rand(4, 2, 16, 128)
+    model = build(name, input_shape(name, enc)).train()  # batch norm on the batch, as in training
+    for m in model.modules():
+        if isinstance(m, (torch.nn.Dropout, torch.nn.LSTM)):
+            m.eval()  # no dropout: the same function twice
+    amp = mixed_precision(torch.device("cpu"), model)
+    x = torch.rand(4, *input_shape(name, enc))
     with torch.no_grad():
         ref = model(x, heads=True)
-        with torch.autocast("cpu", dtype=torch.bfloat16):
-            low = model(x, heads=True).float()
-    rel = ((low - ref).norm() / ref.norm()).item()
-    print(f"bf16 vs float32 DeepPCO heads: relative RMS difference {rel:.4f}")
-    assert 0 < rel < 0.02  # 0: autocast did nothing
+        with torch.autocast("cpu", dtype=amp or torch.float32, enabled=amp is not None):
+            out = model(x, heads=True).float()
+    rel = ((out - ref).norm() / ref.norm()).item()
+    print(f"{name}: {amp or 'float32'} vs float32, relative RMS difference {rel:.4f}")
+    assert torch.isfinite(out).all() and rel < 0.02
 
 
 @pytest.mark.skipif(not BF16, reason="this CPU has no native bfloat16 (AMX / AVX512-BF16)")
