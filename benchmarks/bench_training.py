@@ -4,10 +4,11 @@ Issue 5: the loader must never be the bottleneck, i.e. iterating the DataLoader
 over the encoded cache (no model) must give at least 5x the samples/s that
 training DeepPCO does, at the quick profile's sizes (16x512 panoramic pairs,
 batch 32), in the precision ``train.amp`` picks here (bfloat16 autocast on a CPU
-with native bf16, beside float32 for the ratio). The model is timed on in-memory batches with the trainer's own step
-(``pco.train.train_one_epoch``) so that loading plays no part in its figure; the
-loader is timed on the tiny profile's cache encoded at the quick profile's image
-size (same bytes per sample; the quick dataset itself takes minutes to generate).
+with native bf16, beside float32 for the ratio). The model is timed on in-memory
+batches with the trainer's own step (``pco.train.train_one_epoch``) so that
+loading plays no part in its figure; the loader is timed on the tiny profile's
+cache encoded at the quick profile's image size (same bytes per sample; the quick
+dataset itself takes minutes to generate). Panoramic models only (``--model``).
 
     .venv/bin/python benchmarks/bench_training.py [--model deeppco] [--steps 4]
 """
@@ -72,9 +73,10 @@ def main() -> None:
         from pco.models import DEEPVO_WINDOW
 
         shape = (DEEPVO_WINDOW, *shape)
+    from pco.models import build
     from pco.train import mixed_precision
 
-    amp = mixed_precision(torch.device("cpu"))  # what train.amp uses here
+    amp = mixed_precision(torch.device("cpu"), build(args.model, shape))  # what train.amp uses
     fp32 = model_samples_per_s(args.model, shape, batch, args.steps, quick)
     model = model_samples_per_s(args.model, shape, batch, args.steps, quick, amp) if amp else fp32
     print(f"threads: {torch.get_num_threads()}, batch {batch}, input {shape}")

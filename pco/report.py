@@ -318,7 +318,9 @@ def reproduce(profile: str | None = None, kitti_root: str | None = None, fresh: 
     amp = mixed_precision(device) if cfg.train.amp else None
     device_name = (torch.cuda.get_device_name(0) if device.type == "cuda"
                    else f"CPU, {torch.get_num_threads()} threads")
-    device_name += f", training in {str(amp).removeprefix('torch.') if amp else 'float32'}"
+    device_name += (", training in float32" if amp is None else
+                    f", training in {str(amp).removeprefix('torch.')} where it is exact enough"
+                    " (pco.train.mixed_precision)")
     results_root = Path(results_dir) if results_dir else cfg.results_dir
     out = results_root / datetime.now().strftime("%Y%m%d-%H%M%S")
     runs = planned_runs(cfg)
