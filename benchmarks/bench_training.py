@@ -74,7 +74,7 @@ def main() -> None:
 
         shape = (DEEPVO_WINDOW, *shape)
     from pco.models import build
-    from pco.train import mixed_precision
+    from pco.train import mixed_precision, precision_name
 
     amp = mixed_precision(torch.device("cpu"), build(args.model, shape))  # what train.amp uses
     fp32 = model_samples_per_s(args.model, shape, batch, args.steps, quick)
@@ -82,7 +82,7 @@ def main() -> None:
     print(f"threads: {torch.get_num_threads()}, batch {batch}, input {shape}")
     print(f"{args.model} training (forward + backward + Adam), float32: {fp32:10.1f} samples/s")
     if amp:
-        print(f"{args.model} training, {str(amp).removeprefix('torch.')} autocast (train.amp): "
+        print(f"{args.model} training, {precision_name(amp)} autocast (train.amp): "
               f"{model:10.1f} samples/s, {model / fp32:.2f}x float32")
     print(f"loader alone, PairDataset {x_shape}:   {loader:10.1f} samples/s")
     ratio = loader / model

@@ -22,8 +22,6 @@ import time
 from datetime import datetime
 from pathlib import Path
 
-import numpy as np
-
 from pco.config import PROJECT_ROOT
 
 NOTEBOOKS_DIR = PROJECT_ROOT / "notebooks"
@@ -132,15 +130,15 @@ def estimate_seconds(cfg, device, runs: list[tuple[str, int]] | None = None
     ``runs``: (model, seed) pairs, default ``planned_runs(cfg)``; only their models are timed.
 
     Each planned model takes three timed optimizer steps on a random batch of its own
-    input shape, in the trainer's precision (``pco.train.mixed_precision``) and with its
-    Adam; its epochs cost its training samples (augmented copies included) at that rate.
-    Validation and evaluation are left out: an estimate to print before a long run
-    starts, not a promise.
+    input shape with the trainer's own step (``pco.train.train_one_epoch``: its precision,
+    ``pco.train.mixed_precision``, and its Adam), after one untimed step; its epochs cost
+    its training samples (augmented copies included) at that rate. Validation and
+    evaluation are left out: an estimate to print before a long run starts, not a promise.
     """
     import torch
 
-    from pco.models import build, input_shape, pose_loss
-    from pco.train import _adam, mixed_precision
+    from pco.models import build, input_shape
+    from pco.train import _adam, mixed_precision, train_one_epoch
     from pco.training_data import sample_counts, window_for
 
     t = cfg.train
@@ -151,23 +149,14 @@ def estimate_seconds(cfg, device, runs: list[tuple[str, int]] | None = None
         window = window_for(name, cfg)
         shape = input_shape(name, cfg.encoding, window=window)
         model = build(name, shape).to(device)
-        opt = _adam(model, t, device)
         amp = mixed_precision(device, model) if t.amp else None
+        step = dict(k=t.k, device=device, amp_dtype=amp,
+                    scaler=torch.amp.GradScaler("cuda") if amp == torch.float16 else None)
+        opt = _adam(model, t, device)
         x = torch.rand(t.batch_size, *shape, device=device)
         y = torch.zeros(t.batch_size, *((window, 6) if window > 1 else (6,)), device=device)
-        times = []
-        for _ in range(4):
-            start = time.perf_counter()
-            with torch.autocast(device.type, dtype=amp or torch.float32, enabled=amp is not None):
-                heads = model(x, heads=True)
-            loss = pose_loss(heads.float(), y, t.k)
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-            if device.type == "cuda":
-                torch.cuda.synchronize()
-            times.append(time.perf_counter() - start)
-        rates[name] = t.batch_size / float(np.median(times[1:]))
+        train_one_epoch(model, [(x, y)], opt, **step)  # warm-up: kernels chosen, memory taken
+        rates[name] = train_one_epoch(model, [(x, y)] * 3, opt, **step)["samples_per_s"]
         samples = sum(sample_counts(cfg, name, cfg.data.train, window).values()) // window
         seconds += sum(m == name for m, _ in runs) * samples * copies * t.epochs / rates[name]
     return seconds, rates
@@ -313,13 +302,13 @@ def reproduce(profile: str | None = None, kitti_root: str | None = None, fresh: 
         os.environ["PCO_KITTI_ROOT"] = kitti_root
     cfg = load_config(profile)
     device = torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    from pco.train import mixed_precision
+    from pco.train import mixed_precision, precision_name
 
     amp = mixed_precision(device) if cfg.train.amp else None
     device_name = (torch.cuda.get_device_name(0) if device.type == "cuda"
                    else f"CPU, {torch.get_num_threads()} threads")
     device_name += (", training in float32" if amp is None else
-                    f", training in {str(amp).removeprefix('torch.')} where it is exact enough"
+                    f", training in {precision_name(amp)} where it is exact enough"
                     " (pco.train.mixed_precision)")
     results_root = Path(results_dir) if results_dir else cfg.results_dir
     out = results_root / datetime.now().strftime("%Y%m%d-%H%M%S")

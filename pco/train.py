@@ -50,7 +50,7 @@ from pco.splits import Split, tail_split
 from pco.training_data import make_datasets, prepare_data, sample_counts, window_for
 
 __all__ = ["Run", "TrainError", "cli", "evaluate_loss", "fit", "load_model", "pose_loss",
-           "mixed_precision", "read_metrics", "train_one_epoch"]
+           "mixed_precision", "precision_name", "read_metrics", "train_one_epoch"]
 
 
 @dataclass
@@ -203,7 +203,7 @@ def fit(cfg: Config, model_name: str, *, runs_dir: Path | str | None = None,
     meta = {"model": model_name, "input_shape": list(input_shape), "window": window,
             "options": options, "train_sequences": sequences, "split": split.to_dict(),
             "world_size": world, "device": str(dev),
-            "amp": str(amp_dtype).removeprefix("torch.") if amp_dtype else None}
+            "amp": precision_name(amp_dtype) if amp_dtype else None}
     if resume:
         if run_dir is None:
             raise TrainError("resume=True needs run_dir (the run folder to continue)")
@@ -230,7 +230,7 @@ def fit(cfg: Config, model_name: str, *, runs_dir: Path | str | None = None,
         rewrite_metrics(run_dir / "metrics.jsonl", history)  # drops epochs past the checkpoint
         if verbose:
             n_train, n_val = len(train_ds), len(val_ds) if val_ds is not None else 0
-            precision = meta["amp"] or "float32"
+            precision = precision_name(amp_dtype)
             print(f"run folder: {run_dir}\ntraining {model_name} {input_shape} on {dev}"
                   f" in {precision}"
                   f" x{world}: {n_train} training / {n_val} validation samples,"
@@ -316,6 +316,11 @@ def mixed_precision(device: torch.device, model: nn.Module | None = None
     if model is not None and any(isinstance(m, unsafe) for m in model.modules()):
         return None
     return torch.bfloat16
+
+
+def precision_name(dtype: torch.dtype | None) -> str:
+    """``torch.bfloat16`` -> "bfloat16"; None (no autocast) -> "float32"."""
+    return "float32" if dtype is None else str(dtype).removeprefix("torch.")
 
 
 def _adam(model: nn.Module, t, dev: torch.device) -> torch.optim.Adam:
