@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.installed
 PROFILE ?= quick
 export VTK_DEFAULT_OPENGL_WINDOW ?= vtkEGLRenderWindow
 
-.PHONY: setup test reproduce lab bench clean
+.PHONY: setup test reproduce dry-run lab bench clean
 
 setup: $(STAMP)
 
@@ -24,11 +24,16 @@ test: $(STAMP)
 	PCO_PROFILE=tiny PCO_STATIC_PLOTS=1 $(PY) -m pytest
 
 # The main job on the embedded default (synthetic KITTI) unless PCO_KITTI_ROOT is set.
+# YES=1: do not ask before a run over an hour or 5 GB (scripts, CI)
 reproduce: $(STAMP)
-	$(PY) -m pco reproduce --profile $(PROFILE)
+	$(PY) -m pco reproduce --profile $(PROFILE) $(if $(YES),--yes)
+
+# the plan (trainings, time, disk, device) and nothing else
+dry-run: $(STAMP)
+	$(PY) -m pco reproduce --profile $(PROFILE) --dry-run
 
 lab: $(STAMP)
-	$(VENV)/bin/jupyter lab notebooks/
+	PCO_PROFILE=$(PROFILE) $(VENV)/bin/jupyter lab notebooks/
 
 bench: $(STAMP)
 	for b in benchmarks/bench_*.py; do $(PY) $$b || exit 1; done

@@ -25,10 +25,10 @@ from torch.utils.data import DataLoader
 def model_samples_per_s(name: str, shape: tuple, batch: int, steps: int, cfg,
                         amp_dtype=None) -> float:
     from pco.models import build
-    from pco.train import _adam, _default_options, train_one_epoch
+    from pco.train import _adam, build_options, train_one_epoch
 
     torch.manual_seed(0)
-    model = build(name, shape, **_default_options(name, cfg))
+    model = build(name, shape, **build_options(name, cfg))
     optimizer = _adam(model, cfg.train, torch.device("cpu"))  # the trainer's optimizer
     y_shape = (batch, shape[0], 6) if name == "deepvo" else (batch, 6)
     batches = [(torch.rand(batch, *shape), 0.1 * torch.randn(y_shape)) for _ in range(steps)]

@@ -1,14 +1,19 @@
 """Configuration: dataclasses with one-line reasons, and the profile presets.
 
-A profile (``pco/profiles/<name>.yaml``) only overrides sizes and counts; every
-profile runs exactly the same code (nanoGPT's ``config/`` idea). The defaults
-below are the paper's settings (Section V-B) wherever the paper fixes one.
+A profile (``pco/profiles/<name>.yaml``) only overrides sizes, counts and named
+options; every profile runs exactly the same code (nanoGPT's ``config/`` idea). The
+defaults below are the paper's settings (Section V-B) and nothing more: the ``paper``
+profile changes no training setting. The suite's own additions (augmentations, the
+validation tail and its best epoch, input standardisation, dropout 0.2, a width
+multiplier, per-model recipes) are options that ``quick`` and ``tiny`` switch on.
 
     cfg = load_config("tiny", {"train.epochs": 3})
+    two_stream_cfg = for_model(cfg, "two_stream")     # the profile's recipe for that model
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import os
 from dataclasses import dataclass, field
@@ -22,6 +27,11 @@ PROFILES = ("tiny", "quick", "paper")
 DEFAULT_PROFILE = "quick"
 #: the repository root when pco is used from a checkout (where data/, runs/, results/ go)
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
+
+
+def work_root() -> Path:
+    """Where data/, cache/, runs/ and results/ go: ``PCO_HOME``, else the project root."""
+    return Path(os.environ.get("PCO_HOME") or PROJECT_ROOT)
 
 
 class ConfigError(ValueError):
@@ -74,6 +84,13 @@ class EncodingConfig:
 
 
 @dataclass
+class ModelConfig:
+    # every network's channel counts times this (same layers, kernels and strides);
+    # 1 is the paper's exact networks, the only width pretrained FlowNetS weights fit
+    width: float = 1.0
+
+
+@dataclass
 class TrainConfig:
     epochs: int = 30  # Section V-B
     batch_size: int = 8  # Section V-B
@@ -82,10 +99,12 @@ class TrainConfig:
     lr_gamma: float = 0.5
     betas: list[float] = field(default_factory=lambda: [0.9, 0.999])  # Adam (Section V-B)
     k: float = 100.0  # orientation weight of the loss, Eq. (6)
-    dropout: float = 0.2  # FC heads; the paper gives no rate, 0.5 stalled learning (measured)
-    reverse_aug: bool = True  # add each pair reversed with the inverted pose
-    mirror_aug: bool = True  # add each pair mirrored left-right (pco.augment)
-    val_fraction: float = 0.1  # held-out tail of each training sequence, picks the best epoch
+    # --- the suite's additions: off here (the paper), switched on by quick and tiny ---
+    dropout: float | None = None  # FC heads; None: each model's own rate (the paper gives none)
+    reverse_aug: bool = False  # add each pair reversed with the inverted pose
+    mirror_aug: bool = False  # add each pair mirrored left-right (pco.augment)
+    val_fraction: float = 0.0  # held-out tail of each training drive; 0: keep the last epoch
+    standardize: bool = False  # inputs standardized by two training-set scalars (PoseModel)
     num_workers: int = 0
     seed: int = 0
     seeds: list[int] = field(default_factory=lambda: [0, 1, 2, 3, 4])  # ablation repeats
@@ -108,8 +127,11 @@ class Config:
     data: DataConfig = field(default_factory=DataConfig)
     sensor: SensorConfig = field(default_factory=SensorConfig)
     encoding: EncodingConfig = field(default_factory=EncodingConfig)
+    model: ModelConfig = field(default_factory=ModelConfig)
     train: TrainConfig = field(default_factory=TrainConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
+    # model name -> train settings that replace cfg.train's for that model (for_model)
+    recipes: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     @property
     def uses_real_kitti(self) -> bool:
@@ -122,19 +144,19 @@ class Config:
             return Path(self.data.kitti_root)
         if self.data.synthetic_root:
             return Path(self.data.synthetic_root)
-        return PROJECT_ROOT / "data" / f"synthetic-{self.name}"
+        return work_root() / "data" / f"synthetic-{self.name}"
 
     @property
     def cache_dir(self) -> Path:
-        return PROJECT_ROOT / "cache"
+        return work_root() / "cache"
 
     @property
     def runs_dir(self) -> Path:
-        return PROJECT_ROOT / "runs"
+        return work_root() / "runs"
 
     @property
     def results_dir(self) -> Path:
-        return PROJECT_ROOT / "results"
+        return work_root() / "results"
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -147,6 +169,15 @@ def _merge(obj: Any, values: dict[str, Any], where: str) -> None:
         if key not in fields:
             raise ConfigError(f"{where}: unknown setting '{key}' (known: {', '.join(fields)})")
         current = getattr(obj, key)
+        if isinstance(current, dict):  # recipes: merged per model, each checked by _validate
+            if not isinstance(value, dict):
+                raise ConfigError(f"{where}.{key}: expected a mapping, got {value!r}")
+            for name, entry in value.items():
+                if not isinstance(entry, dict):
+                    raise ConfigError(f"{where}.{key}.{name}: expected a mapping of train "
+                                      f"settings, got {entry!r}")
+                current[name] = {**current.get(name, {}), **entry}
+            continue
         if dataclasses.is_dataclass(current):
             if not isinstance(value, dict):
                 raise ConfigError(f"{where}.{key}: expected a mapping, got {value!r}")
@@ -157,7 +188,11 @@ def _merge(obj: Any, values: dict[str, Any], where: str) -> None:
 
 def _coerce(value: Any, current: Any, where: str) -> Any:
     """Accept a value of the field's type (ints for floats; strings for sequence ids)."""
-    if current is None or value is None:
+    if value is None:
+        return value
+    if current is None:  # an optional number (train.dropout): numbers only
+        if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+            raise ConfigError(f"{where}: expected a number, got {value!r}")
         return value
     if isinstance(current, bool):
         if not isinstance(value, bool):
@@ -190,6 +225,9 @@ def _validate(cfg: Config) -> None:
         (len(e.grid_extent) == 6, "encoding.grid_extent needs 6 numbers"),
         (t.epochs >= 1 and t.batch_size >= 1, "train.epochs and train.batch_size must be >= 1"),
         (t.lr > 0, "train.lr must be positive"),
+        (t.dropout is None or (isinstance(t.dropout, (int, float)) and 0 <= t.dropout < 1),
+         "train.dropout must be empty or in [0, 1)"),
+        (cfg.model.width > 0, "model.width must be positive"),
         (0.0 <= t.val_fraction < 1.0, "train.val_fraction must be in [0, 1)"),
         (d.frames >= 2, "data.frames must be at least 2 (a pair)"),
         (set(d.train) <= set(d.sequences), "data.train must be a subset of data.sequences"),
@@ -200,6 +238,37 @@ def _validate(cfg: Config) -> None:
     for ok, message in checks:
         if not ok:
             raise ConfigError(f"profile '{cfg.name}': {message}")
+    _validate_recipes(cfg)
+
+
+def _validate_recipes(cfg: Config) -> None:
+    """Every recipe names a model and train settings of the right type."""
+    if not cfg.recipes:
+        return
+    from pco.models import names  # only here: a profile without recipes never imports torch
+
+    for model, entry in cfg.recipes.items():
+        if model not in names():
+            raise ConfigError(f"profile '{cfg.name}': recipes.{model}: no such model "
+                              f"(known: {', '.join(names())})")
+        probe = copy.deepcopy(cfg.train)
+        _merge(probe, entry, f"recipes.{model}")
+
+
+def for_model(cfg: Config, model_name: str) -> Config:
+    """``cfg`` with the profile's recipe for ``model_name`` applied to ``cfg.train``.
+
+    A recipe (``recipes: {two_stream: {reverse_aug: false}}``) is how a profile gives one
+    model settings of its own, chosen on validation; every other model keeps ``cfg.train``.
+    Applying it twice changes nothing, so a run's saved config resolves to itself.
+    """
+    entry = cfg.recipes.get(model_name)
+    if not entry:
+        return cfg
+    out = copy.deepcopy(cfg)
+    _merge(out.train, entry, f"recipes.{model_name}")
+    _validate(out)
+    return out
 
 
 def _unflatten(overrides: dict[str, Any]) -> dict[str, Any]:

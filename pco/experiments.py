@@ -35,7 +35,7 @@ import numpy as np
 import torch
 import yaml
 
-from pco.config import Config
+from pco.config import Config, for_model
 from pco.data.kitti import KittiOdometry
 from pco.geometry import relative_poses, to_6dof
 from pco.runs import load_model, read_metrics
@@ -87,7 +87,8 @@ def find_run(cfg: Config, model_name: str, runs_dir: Path | str | None = None
 
 def finished(cfg: Config, model_name: str, seed: int | None = None) -> bool:
     """Whether a finished run of ``model_name`` on ``cfg`` (at ``seed``) is there to reuse."""
-    return find_run(_with_seed(cfg, seed), training_model(model_name))[1]
+    model_name = training_model(model_name)
+    return find_run(for_model(_with_seed(cfg, seed), model_name), model_name)[1]
 
 
 def data_mtime(cfg: Config, sequences) -> float:
@@ -114,7 +115,8 @@ def trained_run(cfg: Config, model_name: str, seed: int | None = None, fresh: bo
     """
     from pco.train import fit
 
-    cfg, model_name = _with_seed(cfg, seed), training_model(model_name)
+    model_name = training_model(model_name)
+    cfg = for_model(_with_seed(cfg, seed), model_name)  # the run's config.yaml holds the recipe
     with _training_lock(cfg.runs_dir, model_name, verbose):
         run, done = (None, False) if fresh else find_run(cfg, model_name)
         if run is not None and done:
@@ -237,12 +239,68 @@ def _write_json(path: Path, data: dict) -> None:
     os.replace(tmp, path)
 
 
+#: the key of the pooled validation tails in a results dict (beside "04", "10")
+VALIDATION = "val"
+
+
+def pair_split(cfg: Config):
+    """The training and validation pairs of the pair models (``tail_split`` of the drives)."""
+    from pco.splits import tail_split
+
+    counts = {s: len(KittiOdometry(cfg.data_root, s)) - 1 for s in cfg.data.train}
+    return tail_split(counts, cfg.train.val_fraction)
+
+
+def _pieces_targets(cfg: Config, pieces) -> np.ndarray:
+    """(M, 6) ground-truth relative poses of the pairs [a, b) of each (sequence, a, b)."""
+    out = [to_6dof(relative_poses(KittiOdometry(cfg.data_root, seq).poses))[a:b]
+           for seq, a, b in pieces]
+    return np.concatenate(out) if out else np.zeros((0, 6))
+
+
+def evaluate_validation(cfg: Config, model_name: str, run_dir: Path) -> dict:
+    """Table I's t_rel / r_rel on the run's validation tails, all pairs pooled; cached.
+
+    The held-out tail of each training drive (``run.json``'s split; DeepVO's windows cover
+    the pairs from their first start on): the numbers every choice of a profile is made on,
+    since the test drives are never looked at to decide anything.
+    """
+    from pco.evaluate import relative_rmse
+    from pco.splits import Split
+
+    meta = json.loads((Path(run_dir) / "run.json").read_text())
+    trained = meta.get("model", model_name)
+    head = SUBNETWORKS.get(model_name) if trained == "deeppco" else None
+    cached = Path(run_dir) / f"eval-{VALIDATION}{'' if head is None else '-' + model_name}.json"
+    if cached.is_file() and cached.stat().st_mtime >= (Path(run_dir) / "best.pt").stat().st_mtime:
+        return json.loads(cached.read_text())
+    pieces = Split.from_dict(meta["split"]).val
+    if not pieces:
+        raise ValueError(f"{run_dir}: trained without a validation split (train.val_fraction 0)")
+    model = load_model(run_dir)
+    pred = np.concatenate([predict_sequence(model, cfg, trained, seq, head=head)[a:b]
+                           for seq, a, b in pieces])
+    metrics = {**relative_rmse(_pieces_targets(cfg, pieces), pred), "pairs": len(pred)}
+    _write_json(cached, metrics)
+    return metrics
+
+
+def mean_motion_validation(cfg: Config) -> dict:
+    """The mean-motion predictor on the validation tails (its mean from the training pairs)."""
+    from pco.evaluate import mean_motion_prediction, relative_rmse
+
+    split = pair_split(cfg)
+    truth = _pieces_targets(cfg, split.val)
+    pred = mean_motion_prediction(_pieces_targets(cfg, split.train), len(truth))
+    return {**relative_rmse(truth, pred), "pairs": len(truth)}
+
+
 def mean_motion_results(cfg: Config, sequences=None) -> dict:
-    """The mean-motion predictor (always the training set's mean relative pose), evaluated."""
+    """The mean-motion predictor (always the mean relative pose of the training pairs:
+    the drives without their validation tails, what the networks fit), evaluated."""
     from pco.evaluate import evaluate_predictions, mean_motion_prediction
 
-    train = np.concatenate([to_6dof(relative_poses(KittiOdometry(cfg.data_root, s).poses))
-                            for s in cfg.data.train])
+    train = _pieces_targets(cfg, pair_split(cfg).train)
     results = {}
     for seq in sequences or cfg.data.test:
         kitti = KittiOdometry(cfg.data_root, seq)

@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import copy
 import os
+import sys
 import time
 from datetime import datetime
 from pathlib import Path
@@ -84,8 +85,9 @@ class ReproduceError(RuntimeError):
 class Steps:
     """One line per step with its duration: what ``reproduce`` prints as it goes."""
 
-    def __init__(self, total: int):
-        self.total, self.n, self.t0 = total, 0, time.perf_counter()
+    def __init__(self, total: int, t0: float | None = None):
+        self.total, self.n = total, 0
+        self.t0 = time.perf_counter() if t0 is None else t0  # the reproduction's start
 
     def __call__(self, title: str):
         self.n += 1
@@ -109,57 +111,10 @@ class _Timer:
             print(f"      done in {time.perf_counter() - self.t:.0f} s", flush=True)
 
 
-def planned_runs(cfg) -> list[tuple[str, int]]:
-    """(model, seed) of every training the tables need, DeepPCO first.
+def _relative(path: Path) -> str:
+    from pco.plan import _relative as relative
 
-    DeepPCO once per seed (Table II reads its two sub-networks out of these runs,
-    ``pco.experiments.SUBNETWORKS``), the other Table I models and the single-branch
-    ablation of Table III once, at ``train.seed``.
-    """
-    from pco import experiments as ex
-
-    runs = [("deeppco", seed) for seed in (cfg.train.seed, *cfg.train.seeds)]
-    runs += [(m, cfg.train.seed) for m in (*ex.TABLE_I_MODELS, *ex.TABLE_III_MODELS)]
-    return list(dict.fromkeys(runs))
-
-
-def estimate_seconds(cfg, device, runs: list[tuple[str, int]] | None = None
-                     ) -> tuple[float, dict]:
-    """(seconds for the trainings ``runs``, model -> samples/s) from timed steps here.
-
-    ``runs``: (model, seed) pairs, default ``planned_runs(cfg)``; only their models are timed.
-
-    Each planned model takes three timed optimizer steps on a random batch of its own
-    input shape with the trainer's own step (``pco.train.train_one_epoch``: its precision,
-    ``pco.train.mixed_precision``, and its Adam), after one untimed step; its epochs cost
-    its training samples (augmented copies included) at that rate. Validation and
-    evaluation are left out: an estimate to print before a long run starts, not a promise.
-    """
-    import torch
-
-    from pco.models import build, input_shape
-    from pco.train import _adam, mixed_precision, train_one_epoch
-    from pco.training_data import sample_counts, window_for
-
-    t = cfg.train
-    runs = planned_runs(cfg) if runs is None else list(runs)
-    copies = (2 if t.reverse_aug else 1) * (2 if t.mirror_aug else 1)
-    rates, seconds = {}, 0.0
-    for name in dict.fromkeys(m for m, _ in runs):
-        window = window_for(name, cfg)
-        shape = input_shape(name, cfg.encoding, window=window)
-        model = build(name, shape).to(device)
-        amp = mixed_precision(device, model) if t.amp else None
-        step = dict(k=t.k, device=device, amp_dtype=amp,
-                    scaler=torch.amp.GradScaler("cuda") if amp == torch.float16 else None)
-        opt = _adam(model, t, device)
-        x = torch.rand(t.batch_size, *shape, device=device)
-        y = torch.zeros(t.batch_size, *((window, 6) if window > 1 else (6,)), device=device)
-        train_one_epoch(model, [(x, y)], opt, **step)  # warm-up: kernels chosen, memory taken
-        rates[name] = train_one_epoch(model, [(x, y)] * 3, opt, **step)["samples_per_s"]
-        samples = sum(sample_counts(cfg, name, cfg.data.train, window).values()) // window
-        seconds += sum(m == name for m, _ in runs) * samples * copies * t.epochs / rates[name]
-    return seconds, rates
+    return relative(path)
 
 
 def _atomic_text(path: Path, text: str) -> None:
@@ -179,34 +134,79 @@ def _save_fig(fig, path: Path) -> None:
     plt.close(fig)
 
 
-def write_tables(cfg, out: Path, results: dict, table2: dict, icp: dict, mean_motion: dict) -> dict:
-    """Every table as Markdown + CSV, ours beside the paper's; returns name -> DataFrame."""
+def write_tables(cfg, out: Path, results: dict, table2: dict, icp: dict, mean_motion: dict,
+                 validation: dict | None = None) -> dict:
+    """Every table as Markdown + CSV, ours beside the paper's; returns name -> DataFrame.
+
+    ``table2`` holds every DeepPCO seed (``"deeppco"``) and its two heads; Table I shows
+    DeepPCO's first seed like every other model's single run, and the mean of its seeds.
+    ``validation``: model -> [per seed {"val": metrics}], the validation tails' Table I.
+    """
     from pco import paper
     from pco.ablations import mean_results
     from pco.tables import metrics_table, write_table
 
     label = lambda r: {paper.DISPLAY.get(k, k): v for k, v in r.items()}  # noqa: E731
+    n_seeds = len(table2["deeppco"])
+    seeds_label = f"DeepPCO, mean of {n_seeds} seeds"
+    every = ("t_rel_m", "r_rel_deg", "t_err_pct", "r_err_deg_per_100m", "r_err_deg_per_m",
+             "n_segments")
+    mean_deeppco = mean_results({"deeppco": table2["deeppco"]}, cfg.data.test, every)["deeppco"]
     tables = {
-        "table_i": metrics_table(label({**results, "mean_motion": mean_motion})),
+        "table_i": metrics_table({**label(results), seeds_label: mean_deeppco,
+                                  **label({"mean_motion": mean_motion})}),
         "table_i_paper": metrics_table(label(paper.TABLE_I)),
         "table_ii": metrics_table(label(mean_results(
             {m: table2[m] for m in ("translation_subnet", "flownet_subnet")}))),
         "table_ii_paper": metrics_table(label(paper.TABLE_II_MEAN)),
         "table_iii": metrics_table(label(mean_results(
-            {m: table2[m] for m in ("deeppco_single_branch", "deeppco")}))),
+            {"deeppco_single_branch": table2["deeppco_single_branch"],
+             "deeppco": table2["deeppco"][:1]}))),
         "table_iii_paper": metrics_table(label(paper.TABLE_III)),
         "kitti_metric": metrics_table(
-            label({"deeppco": results["deeppco"], "kiss_icp": icp, "mean_motion": mean_motion}),
+            {**label({"deeppco": results["deeppco"]}), seeds_label: mean_deeppco,
+             **label({"kiss_icp": icp, "mean_motion": mean_motion})},
             ("t_err_pct", "r_err_deg_per_100m", "r_err_deg_per_m", "n_segments")),
         "kitti_metric_paper": metrics_table(label(paper.KITTI_04),
                                             ("t_err_pct", "r_err_deg_per_100m", "r_err_deg_per_m")),
     }
+    if validation:
+        tables["table_i_validation"] = validation_table(validation, seeds_label)
     for seeds_model in ("translation_subnet", "flownet_subnet"):
         runs = {f"seed {s}": r for s, r in zip(cfg.train.seeds, table2[seeds_model])}
         tables[f"table_ii_runs_{seeds_model}"] = metrics_table(runs)
     for name, df in tables.items():
         write_table(df, out / "tables" / name)
     return tables
+
+
+def validation_table(validation: dict, seeds_label: str):
+    """Table I on the validation tails, each model against the mean-motion predictor.
+
+    ``validation``: model -> [per seed {"val": metrics}]; DeepPCO gives its first seed and
+    the mean of its seeds. The column ``t_rel vs mean motion (%)`` is what every choice of
+    the profile is judged by (negative: below the mean-motion predictor).
+    """
+    import pandas as pd
+
+    from pco import paper
+    from pco.ablations import mean_results
+
+    floor = validation["mean_motion"][0]["val"]["t_rel_m"]
+    rows = {}
+    for model, per_seed in validation.items():
+        if model == "deeppco":
+            rows["DeepPCO"] = per_seed[0]["val"]
+            rows[seeds_label] = mean_results({"m": per_seed})["m"]["val"]
+        else:
+            label = paper.DISPLAY.get(model, model)
+            rows[label if len(per_seed) == 1 else f"{label}, mean of {len(per_seed)} seeds"] = (
+                mean_results({"m": per_seed})["m"]["val"])
+    df = pd.DataFrame({name: {"val: t_rel (m)": r["t_rel_m"], "val: r_rel (deg)": r["r_rel_deg"],
+                              "t_rel vs mean motion (%)": 100.0 * (r["t_rel_m"] / floor - 1.0)}
+                       for name, r in rows.items()}).T
+    df.index.name = "model"
+    return df
 
 
 def write_figures(cfg, out: Path, results: dict, icp: dict) -> list[Path]:
@@ -240,18 +240,48 @@ def write_figures(cfg, out: Path, results: dict, icp: dict) -> list[Path]:
     return paths
 
 
+def recipes_markdown(cfg) -> str:
+    """One line per trained model: its epochs, augmentations and what its recipe changes."""
+    from pco import experiments as ex
+    from pco.config import for_model
+
+    lines = []
+    for model in dict.fromkeys((*ex.TABLE_I_MODELS, *ex.TABLE_III_MODELS)):
+        t = for_model(cfg, model).train
+        extras = [name for name, on in (("reverse", t.reverse_aug), ("mirror", t.mirror_aug))
+                  if on]
+        recipe = cfg.recipes.get(model)
+        lines.append(f"- `{model}`: {t.epochs} epochs, batch {t.batch_size}, lr {t.lr:g} "
+                     f"halved every {t.lr_step}, augmentation: {', '.join(extras) or 'none'}"
+                     + (f"; its own recipe: {recipe}" if recipe else ""))
+    return "\n".join(lines)
+
+
 def write_report(cfg, out: Path, tables: dict, minutes: float, device: str) -> Path:
     """REPORT.md: our tables beside the paper's, with what the run was."""
     data = "real KITTI" if cfg.uses_real_kitti else "synthetic KITTI (simulated HDL-64E)"
     md = lambda df: df.to_markdown(floatfmt=".4f")  # noqa: E731
     parts = [
         "# DeepPCO reproduction report", "",
-        f"Profile `{cfg.name}` on {data} at `{cfg.data_root}`; device {device}; "
-        f"{cfg.encoding.height}x{cfg.encoding.width} panoramic images; {cfg.train.epochs} epochs; "
-        f"seeds {cfg.train.seeds}; total {minutes:.1f} min. Generated {datetime.now():%Y-%m-%d %H:%M}.",
-        "", "Orientation errors in deg (see `pco/paper.py` for how the paper's unit is read).",
-        "", "## Table I: per-frame relative pose RMSE on the test sequences", "",
-        "Ours (the mean-motion predictor always outputs the training set's mean relative pose):",
+        f"Profile `{cfg.name}` on {data} at `{_relative(cfg.data_root)}`; device {device}; "
+        f"{cfg.encoding.height}x{cfg.encoding.width} panoramic images; networks at width "
+        f"{cfg.model.width:g}; {cfg.train.epochs} epochs; seeds {cfg.train.seeds}; "
+        f"total {minutes:.1f} min. Generated {datetime.now():%Y-%m-%d %H:%M}.",
+        "", "Orientation errors in deg (see `pco/paper.py` for how the paper's unit is read). "
+        "t_rel is the RMSE over the frames and the three axes (the Euclidean RMSE / sqrt(3)), "
+        "r_rel the same over the three Euler angles.", "",
+        "## What each model was trained with", "", recipes_markdown(cfg), "",
+    ]
+    if "table_i_validation" in tables:
+        parts += [
+            "## Table I on the validation tails (what every choice was made on)", "",
+            f"The last {cfg.train.val_fraction:.0%} of each training drive, held out from "
+            "training; the mean-motion predictor outputs the mean relative pose of the "
+            "training pairs. The test drives below were never used to decide anything.", "",
+            md(tables["table_i_validation"]), ""]
+    parts += [
+        "## Table I: per-frame relative pose RMSE on the test sequences", "",
+        "Ours (the mean-motion predictor always outputs the training pairs' mean relative pose):",
         "", md(tables["table_i"]), "", "The paper's:", "", md(tables["table_i_paper"]),
         "", "## KITTI devkit metric: DeepPCO vs a conventional LiDAR odometry", "",
         f"Segments of {cfg.eval.segment_lengths} m. Ours (KISS-ICP in place of LOAM):", "",
@@ -285,9 +315,16 @@ def _link_latest(out: Path) -> None:
 
 
 def reproduce(profile: str | None = None, kitti_root: str | None = None, fresh: bool = False,
-              notebooks: bool = True, results_dir: Path | None = None) -> Path:
-    """Data -> caches -> every training -> evaluation -> tables, figures, notebooks, REPORT.md."""
+              notebooks: bool = True, results_dir: Path | None = None, dry_run: bool = False,
+              yes: bool = False) -> Path | None:
+    """Data -> caches -> every training -> evaluation -> tables, figures, notebooks, REPORT.md.
+
+    First the plan (``pco.plan``): trainings, time, disk and device, before anything is
+    written; not enough disk stops here. ``dry_run`` stops after it; on a terminal a run
+    over an hour or 5 GB asks first unless ``yes``.
+    """
     import shutil
+    import sys
 
     import torch
     import yaml
@@ -297,6 +334,7 @@ def reproduce(profile: str | None = None, kitti_root: str | None = None, fresh: 
     from pco.data import ensure_dataset
     from pco.dataset import build_cache
     from pco.models import ENCODING
+    from pco.plan import PlanError, make_plan
 
     if kitti_root:
         os.environ["PCO_KITTI_ROOT"] = kitti_root
@@ -310,12 +348,26 @@ def reproduce(profile: str | None = None, kitti_root: str | None = None, fresh: 
     device_name += (", training in float32" if amp is None else
                     f", training in {precision_name(amp)} where it is exact enough"
                     " (pco.train.mixed_precision)")
+    started = time.perf_counter()
+    plan = make_plan(cfg, device, device_name, fresh=fresh)
+    print(plan.first_screen(), flush=True)
+    plan.check_disk()
+    if dry_run:
+        print("\n--dry-run: nothing trained, nothing written", flush=True)
+        return None
+    if plan.needs_asking() and not yes:
+        if sys.stdin is not None and sys.stdin.isatty():
+            answer = input(f"\nthis run takes about {plan.seconds / 3600:.1f} h and writes "
+                           f"{plan.bytes / 2**30:.1f} GB; go on? [y/N] ")
+            if answer.strip().lower() not in ("y", "yes"):
+                raise PlanError("stopped before writing anything (answered no)")
+        else:
+            print("\nno terminal to ask: going on (--yes says so without this line)", flush=True)
     results_root = Path(results_dir) if results_dir else cfg.results_dir
     out = results_root / datetime.now().strftime("%Y%m%d-%H%M%S")
-    runs = planned_runs(cfg)
-    step = Steps(7 + (1 if notebooks else 0))
-    print(f"pco reproduce: profile '{cfg.name}', device {device_name}, {len(runs)} trainings, "
-          f"results in {out}", flush=True)
+    runs = [(t.model, t.seed) for t in plan.trainings]
+    step = Steps(6 + (1 if notebooks else 0), started)
+    print(f"\n{len(runs)} trainings, results in {_relative(out)}", flush=True)
     if fresh:
         for folder in (cfg.runs_dir, cfg.cache_dir):
             shutil.rmtree(folder, ignore_errors=True)
@@ -325,14 +377,6 @@ def reproduce(profile: str | None = None, kitti_root: str | None = None, fresh: 
     with step("encoded caches (panoramic, pointnet, pointgrid)"):
         for encoding in sorted(set(ENCODING.values())):
             build_cache(cfg, encoding, cfg.data.sequences, progress=True)
-    with step("time estimate"):
-        todo = [(m, s) for m, s in runs if not ex.finished(cfg, m, s)]  # the rest is reused
-        seconds, rates = estimate_seconds(cfg, device, todo)
-        if rates:
-            print("      samples/s here: " + ", ".join(f"{m} {r:.0f}" for m, r in rates.items()),
-                  flush=True)
-        print(f"      about {seconds / 60:.0f} min for the {len(todo)} of {len(runs)} trainings "
-              "not finished yet", flush=True)
     with step(f"training {len(runs)} runs"):
         run_dirs = {}
         for i, (model, seed) in enumerate(runs, 1):
@@ -340,22 +384,33 @@ def reproduce(profile: str | None = None, kitti_root: str | None = None, fresh: 
             scfg = copy.deepcopy(cfg)
             scfg.train.seed = seed
             run_dirs[model, seed] = ex.trained_run(scfg, model, verbose=False)
-    with step("evaluation on the test sequences, KISS-ICP, mean-motion predictor"):
-        evaluated = {}
+    with step("evaluation: validation tails and test drives, KISS-ICP, mean-motion predictor"):
+        evaluated, validated = {}, {}
         wanted = [(m, s) for m, s in runs if m != "deeppco" or s == cfg.train.seed]
-        wanted += [(m, s) for s in cfg.train.seeds for m in ex.TABLE_II_MODELS]
-        for model, seed in wanted:  # Table II's sub-networks: heads of the DeepPCO runs
+        wanted += [(m, s) for s in cfg.train.seeds for m in (*ex.TABLE_II_MODELS, "deeppco")]
+        for model, seed in dict.fromkeys(wanted):  # Table II: heads of the DeepPCO runs
             scfg = copy.deepcopy(cfg)
             scfg.train.seed = seed
             run = run_dirs[ex.training_model(model), seed]
             evaluated[model, seed] = ex.evaluate_run(scfg, model, run)
+            if cfg.train.val_fraction > 0:
+                validated[model, seed] = {ex.VALIDATION: ex.evaluate_validation(scfg, model, run)}
         results = {m: evaluated[m, cfg.train.seed] for m in ex.TABLE_I_MODELS}
-        table2 = {m: [evaluated[m, s] for s in cfg.train.seeds] for m in ex.TABLE_II_MODELS}
+        table2 = {m: [evaluated[m, s] for s in cfg.train.seeds]
+                  for m in (*ex.TABLE_II_MODELS, "deeppco")}
         table2.update({m: [evaluated[m, cfg.train.seed]] for m in ex.TABLE_III_MODELS})
         icp = ex.icp_results(cfg, progress=True)
         mean_motion = ex.mean_motion_results(cfg)
+        validation = None
+        if validated:
+            validation = {m: [validated[m, s] for s in
+                              (cfg.train.seeds if m == "deeppco" else [cfg.train.seed])]
+                          for m in (*ex.TABLE_I_MODELS, "deeppco_single_branch")}
+            validation.update({m: [validated[m, s] for s in cfg.train.seeds]
+                               for m in ex.TABLE_II_MODELS})
+            validation["mean_motion"] = [{ex.VALIDATION: ex.mean_motion_validation(cfg)}]
     with step("tables and figures"):
-        tables = write_tables(cfg, out, results, table2, icp, mean_motion)
+        tables = write_tables(cfg, out, results, table2, icp, mean_motion, validation)
         figures = write_figures(cfg, out, results, icp)
         _atomic_text(out / "config.yaml", yaml.safe_dump(cfg.to_dict(), sort_keys=False))
         print(f"      {len(tables)} tables, {len(figures)} figures", flush=True)
@@ -384,7 +439,17 @@ def cli(argv: list[str] | None = None) -> int:
     parser.add_argument("--fresh", action="store_true", help="drop cached encodings and runs first")
     parser.add_argument("--no-notebooks", action="store_true", help="skip executing the notebooks")
     parser.add_argument("--results-dir", default=None, help="where results/<timestamp>/ goes")
+    parser.add_argument("--dry-run", action="store_true",
+                        help="print the plan (trainings, time, disk, device) and stop")
+    parser.add_argument("--yes", action="store_true",
+                        help="do not ask before a run over an hour or 5 GB")
     args = parser.parse_args(argv)
-    reproduce(args.profile, args.kitti_root, args.fresh, notebooks=not args.no_notebooks,
-              results_dir=args.results_dir)
+    from pco.plan import PlanError
+
+    try:
+        reproduce(args.profile, args.kitti_root, args.fresh, notebooks=not args.no_notebooks,
+                  results_dir=args.results_dir, dry_run=args.dry_run, yes=args.yes)
+    except PlanError as exc:
+        print(f"pco reproduce: {exc}", file=sys.stderr)
+        return 2
     return 0

@@ -6,14 +6,21 @@
 The paper's settings are the ``paper`` profile: Adam (beta1 0.9, beta2 0.999),
 learning rate 1e-4 halved every 10 epochs, 30 epochs, batch 8, shuffled, loss
 ``L = MSE(p) + k MSE(q)`` with k = 100 applied to the 6-DoF output of each
-supervised sub-network (DeepPCO trains both of its branches on the full target).
-Other profiles change only sizes and counts. What this module adds to the paper:
+supervised sub-network (DeepPCO trains both of its branches on the full target),
+the weights of the last epoch. The suite's additions are named options
+(``cfg.train``, off by default, switched on by the quick and tiny profiles), and a
+profile may give one model a recipe of its own (``pco.config.for_model``):
 
-- the best epoch on a validation split (``pco.splits.tail_split``: the held-out
-  tail of each training sequence; test sequences never take part) is kept,
-  because test scores swing between epochs;
-- reverse augmentation (each training pair also reversed, with the inverted pose) and
-  mirror augmentation (each also mirrored left-right, ``pco.augment``);
+- ``val_fraction``: the best epoch on a validation split (``pco.splits.tail_split``:
+  the held-out tail of each training sequence; test sequences never take part) is
+  kept instead of the last, because scores swing between epochs;
+- ``reverse_aug`` (each training pair also reversed, with the inverted pose) and
+  ``mirror_aug`` (each also mirrored left-right, ``pco.augment``);
+- ``standardize``: inputs standardized by two training-set scalars (``PoseModel``);
+- ``dropout``: one rate for every FC head (the paper gives none);
+
+and, whatever the options:
+
 - a run folder ``runs/<timestamp>-<model>/`` (+ ``latest`` and ``latest-<model>``
   links) holding ``config.yaml``, ``run.json``, ``metrics.jsonl``, ``checkpoint.pt``
   (last epoch, everything needed to resume) and ``best.pt``, written atomically;
@@ -22,7 +29,10 @@ Other profiles change only sizes and counts. What this module adds to the paper:
   (seed, e), so a resumed CPU run ends with the weights of an uninterrupted one;
 - one code path for one process and for ``torchrun`` (DistributedDataParallel):
   the *global* batch stays ``cfg.train.batch_size`` (each of W processes takes
-  ``batch_size // W``), so W processes step exactly like one process would.
+  ``batch_size // W``), so W processes step exactly like one process would;
+- a finished run drops the optimizer state from ``checkpoint.pt`` (it is twice the
+  weights; ``best.pt`` and the last weights stay), so training it further restarts
+  Adam's moments, and says so.
 
 Data are generated and encoded before training starts, never during it (two jobs
 on two cores slowed training ~15x in a prototype).
@@ -42,7 +52,7 @@ from torch import nn
 from torch.utils.data import DataLoader, DistributedSampler
 
 from pco import distributed as dist_
-from pco.config import Config
+from pco.config import Config, for_model
 from pco.runs import (TrainError, append_metrics, atomic_save, capture_rng, link_latest,
                       load_checkpoint, load_model, new_run_dir, read_metrics, restore_rng,
                       rewrite_metrics, seed_all, write_json, write_yaml)
@@ -151,7 +161,8 @@ def fit(cfg: Config, model_name: str, *, runs_dir: Path | str | None = None,
         train_sequences: list[str] | None = None, split: Split | None = None,
         window: int | None = None, model_options: dict | None = None,
         max_steps: int | None = None, checkpoints: bool = True, device: str | None = None,
-        progress: bool | None = None, verbose: bool = True) -> Run:
+        progress: bool | None = None, verbose: bool = True, stop_after: int | None = None
+        ) -> Run:
     """Train ``model_name`` on ``cfg.data.train`` (or ``train_sequences``) and return a Run.
 
     runs_dir: where ``<timestamp>-<model>/`` and the ``latest`` links go (cfg.runs_dir).
@@ -160,9 +171,12 @@ def fit(cfg: Config, model_name: str, *, runs_dir: Path | str | None = None,
     split: training/validation pieces (default: ``tail_split`` with cfg.train.val_fraction).
     window: sub-sequence length T of sequence models (DeepVO); default ``window_for``.
     max_steps: stop each epoch after this many optimizer steps (smoke runs, the DDP test).
+    stop_after: stop after this epoch, as an interruption would (a time-limited job): the
+        checkpoint keeps everything a resume needs, optimizer state included.
     checkpoints: False writes only config and metrics (cross-validation folds).
     progress: tqdm bars; None shows them only on a terminal.
     """
+    cfg = for_model(cfg, model_name)  # the profile's recipe for this model, if it has one
     t = cfg.train
     env = dist_.setup(device)
     rank, world, dev = env.rank, env.world, env.device
@@ -183,10 +197,10 @@ def fit(cfg: Config, model_name: str, *, runs_dir: Path | str | None = None,
                                      t.mirror_aug)
     input_shape = tuple(train_ds[0][0].shape)
 
-    options = {**_default_options(model_name, cfg), **(model_options or {})}
+    options = {**build_options(model_name, cfg), **(model_options or {})}
     model = _build(model_name, input_shape, options, None if resume else t.flownet_weights,
                    verbose and rank == 0)
-    if not resume:  # a resumed model brings its own statistics in its state dict
+    if t.standardize and not resume:  # a resumed model brings its statistics in its weights
         model.set_input_normalization(*input_statistics(train_ds))
     amp_dtype = mixed_precision(dev, model) if t.amp else None
     # NHWC suits tensor cores (2-D pairs only); on a CPU it was slower in bf16 (measured)
@@ -210,7 +224,11 @@ def fit(cfg: Config, model_name: str, *, runs_dir: Path | str | None = None,
         run_dir = Path(run_dir)
         state = load_checkpoint(run_dir / "checkpoint.pt", model_name)
         model.load_state_dict(state["model"])
-        optimizer.load_state_dict(state["optimizer"])
+        if state.get("optimizer") is not None:
+            optimizer.load_state_dict(state["optimizer"])
+        elif verbose and rank == 0:
+            print(f"{run_dir}: finished run without optimizer state; Adam restarts its "
+                  "moments for the further epochs", flush=True)
         scheduler.load_state_dict(state["scheduler"])
         if scaler is not None and state.get("scaler"):
             scaler.load_state_dict(state["scaler"])
@@ -259,7 +277,8 @@ def fit(cfg: Config, model_name: str, *, runs_dir: Path | str | None = None,
                if val_ds is not None else {"val_loss": None})
         scheduler.step()  # once per epoch (Section V-B)
         score = val["val_loss"] if val["val_loss"] is not None else train_loss
-        improved = best_val is None or score < best_val
+        # without a validation split the last epoch is kept (the paper's choice)
+        improved = val_ds is None or best_val is None or score < best_val
         if improved:
             best_val, best_epoch = score, epoch + 1
             best_state = {k: v.detach().to("cpu", copy=True) for k, v in model.state_dict().items()}
@@ -276,13 +295,16 @@ def fit(cfg: Config, model_name: str, *, runs_dir: Path | str | None = None,
                 if improved:
                     atomic_save({**weights, "epoch": epoch + 1, "val_loss": score},
                                 run_dir / "best.pt")
-                atomic_save({**weights, "optimizer": optimizer.state_dict(),
+                last = epoch + 1 == t.epochs  # finished: the optimizer state is not kept
+                atomic_save({**weights, "optimizer": None if last else optimizer.state_dict(),
                              "scheduler": scheduler.state_dict(),
                              "scaler": scaler.state_dict() if scaler else None,
                              "epoch": epoch + 1, "best_val": best_val, "best_epoch": best_epoch,
                              "history": history, "rng": rng}, run_dir / "checkpoint.pt")
             if verbose:
                 _print_epoch(record, t.epochs)
+        if stop_after is not None and epoch + 1 >= stop_after:
+            break
     diff = dist_.replica_max_diff(model) if world > 1 else None
     if rank == 0 and diff is not None:
         write_json(run_dir / "replicas.json", {"world_size": world, "max_abs_diff": diff})
@@ -339,12 +361,15 @@ def input_statistics(dataset, n: int = 256) -> tuple[float, float]:
     return float(x.mean()), float(x.std())
 
 
-def _default_options(model_name: str, cfg: Config) -> dict:
-    """train.dropout for the models that have dropout (ResNet18 has none)."""
+def build_options(model_name: str, cfg: Config) -> dict:
+    """The options ``pco.models.build`` gets from the config: model.width for every model; train.dropout, when set, for those with dropout."""
     from pco.models import _REGISTRY  # the option names each model takes
 
     allowed = _REGISTRY[model_name][1] if model_name in _REGISTRY else ()
-    return {"dropout": cfg.train.dropout} if "dropout" in allowed else {}
+    options = {"width": cfg.model.width} if "width" in allowed else {}
+    if "dropout" in allowed and cfg.train.dropout is not None:
+        options["dropout"] = cfg.train.dropout
+    return options
 
 
 def _build(model_name: str, input_shape: tuple, options: dict, flownet_weights: str | None,

@@ -24,6 +24,43 @@ def test_paper_profile_is_the_papers_settings():
     assert (e.height, e.width, e.fov_up, e.fov_down) == (64, 1800, 2.0, -24.9)
     assert (t.epochs, t.batch_size, t.lr, t.lr_step, t.lr_gamma) == (30, 8, 1e-4, 10, 0.5)
     assert cfg.data.train == ["00", "01", "02", "03", "05", "06", "07", "08", "09"]
+    # Section V-B and nothing more: none of the suite's additions, the exact networks
+    assert (t.reverse_aug, t.mirror_aug, t.standardize, t.dropout, t.val_fraction) == \
+        (False, False, False, None, 0.0)
+    assert cfg.model.width == 1.0 and cfg.recipes == {} and len(t.seeds) == 5
+
+
+@pytest.mark.parametrize("name", ["quick", "tiny"])
+def test_quick_and_tiny_switch_the_additions_on(name):
+    t = load_config(name).train
+    assert t.reverse_aug and t.mirror_aug and t.standardize and t.val_fraction > 0
+    assert load_config(name).model.width < 1.0
+
+
+def test_quick_trains_deeppco_with_three_seeds():
+    assert load_config("quick").train.seeds == [0, 1, 2]
+
+
+def test_a_recipe_replaces_train_settings_for_its_model_only():
+    from pco.config import for_model
+
+    cfg = load_config("tiny", {"recipes": {"two_stream": {"reverse_aug": False, "epochs": 5}}})
+    two = for_model(cfg, "two_stream")
+    assert (two.train.reverse_aug, two.train.epochs) == (False, 5)
+    assert for_model(cfg, "deeppco") is cfg and cfg.train.reverse_aug and cfg.train.epochs == 2
+    assert for_model(two, "two_stream").to_dict() == two.to_dict()  # a saved config resolves to itself
+    # dotted overrides merge into one model's recipe
+    cfg = load_config("tiny", {"recipes.two_stream.epochs": 3, "recipes.pointnet.lr": 1e-3})
+    assert cfg.recipes == {"two_stream": {"epochs": 3}, "pointnet": {"lr": 1e-3}}
+
+
+def test_recipe_errors_name_the_model_or_setting():
+    with pytest.raises(ConfigError, match=r"recipes.twostream: no such model"):
+        load_config("tiny", {"recipes": {"twostream": {"epochs": 3}}})
+    with pytest.raises(ConfigError, match=r"recipes.two_stream: unknown setting 'epoch'"):
+        load_config("tiny", {"recipes": {"two_stream": {"epoch": 3}}})
+    with pytest.raises(ConfigError, match=r"model.width must be positive"):
+        load_config("tiny", {"model.width": 0})
 
 
 def test_environment_selects_profile_and_real_kitti(monkeypatch, tmp_path):

@@ -140,6 +140,43 @@ def test_flownets_encoder_layers_exactly():
                    for m in M.build("deeppco", (2, 16, 256)).modules())
 
 
+def test_width_divides_every_flownets_channel_count_and_keeps_the_layers():
+    full, quarter = M.FlowNetSEncoder(), M.FlowNetSEncoder(width=0.25)
+    for (name, a), (_, b) in zip(full.named_children(), quarter.named_children()):
+        ca, cb = a[0], b[0]
+        assert cb.out_channels * 4 == ca.out_channels, name
+        assert cb.in_channels * (1 if name == "conv1" else 4) == ca.in_channels, name
+        assert (cb.kernel_size, cb.stride, cb.padding) == (ca.kernel_size, ca.stride, ca.padding)
+    assert quarter.out_channels == 256
+    with torch.no_grad():
+        assert quarter(torch.zeros(1, 6, 16, 256)).shape == (1, 256, 1, 4)
+
+
+@pytest.mark.parametrize("name", M.names())
+def test_every_model_builds_at_a_quarter_width_with_fewer_weights(name):
+    enc = load_config("tiny").encoding
+    shape = M.input_shape(name, enc, window=2)
+    full, quarter = M.build(name, shape), M.build(name, shape, width=0.25)
+    assert M.n_parameters(quarter) < M.n_parameters(full) / 3
+    x = torch.rand(2, *shape)
+    with torch.no_grad():
+        assert quarter.eval()(x).shape == full.eval()(x).shape
+
+
+def test_resnet18_width_scales_its_base_width():
+    model = M.build("resnet18", (2, 16, 256), width=0.25)
+    blocks = [m for m in model.modules() if type(m).__name__ == "BasicBlock"]
+    assert [b.conv2.out_channels for b in blocks[::2]] == [16, 32, 64, 128]
+
+
+def test_pretrained_flownet_weights_load_only_at_width_one(tmp_path):
+    path = tmp_path / "flownets.pth.tar"
+    torch.save({"state_dict": M.FlowNetSEncoder().state_dict()}, path)
+    M.load_flownet_weights(M.build("flownet_subnet", (2, 16, 64)), path, verbose=False)
+    with pytest.raises(M.FlowNetWeightsError, match=r"only the exact network \(model.width 1\)"):
+        M.load_flownet_weights(M.build("flownet_subnet", (2, 16, 64), width=0.25), path)
+
+
 def test_conv_output_size_matches_a_forward_pass():
     enc = M.FlowNetSEncoder()
     for hw in [(16, 256), (7, 33), (64, 90)]:

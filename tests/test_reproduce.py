@@ -1,7 +1,9 @@
 """``python -m pco reproduce --profile tiny`` end to end: every table and figure, finite numbers."""
 
+import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -16,39 +18,119 @@ NOTEBOOKS = [f"{p.stem}" for p in sorted((PROJECT_ROOT / "notebooks").glob("0[1-
 
 
 @pytest.fixture(scope="module")
-def results(tmp_path_factory, tiny_root):
-    out = tmp_path_factory.mktemp("results")
-    proc = subprocess.run([sys.executable, "-m", "pco", "reproduce", "--profile", "tiny",
-                           "--results-dir", str(out)], capture_output=True, text=True,
-                          cwd=PROJECT_ROOT)
+def home(tmp_path_factory):
+    """An empty PCO_HOME: the reproduction writes data, caches, runs and results only there."""
+    return tmp_path_factory.mktemp("home")
+
+
+@pytest.fixture(scope="module")
+def plan(home):
+    """The tiny plan as the reproduction makes it before writing anything (same PCO_HOME)."""
+    import torch
+
+    from pco.config import load_config
+    from pco.plan import make_plan
+
+    saved = os.environ.get("PCO_HOME")
+    os.environ["PCO_HOME"] = str(home)
+    try:
+        return make_plan(load_config("tiny"), torch.device("cpu"))
+    finally:
+        os.environ.pop("PCO_HOME") if saved is None else os.environ.update(PCO_HOME=saved)
+
+
+@pytest.fixture(scope="module")
+def results(home, plan):
+    proc = subprocess.run([sys.executable, "-m", "pco", "reproduce", "--profile", "tiny"],
+                          capture_output=True, text=True, cwd=PROJECT_ROOT,
+                          env={**os.environ, "PCO_HOME": str(home)})
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
-    return out / "latest", proc.stdout
+    return home / "results" / "latest", proc.stdout
+
+
+def _bytes(folder: Path) -> int:
+    return sum(f.stat().st_size for f in folder.rglob("*") if f.is_file() and not f.is_symlink())
 
 
 def test_every_step_is_reported(results):
     _, stdout = results
-    for step in ("[1/8] data", "[2/8] encoded caches", "[4/8] training", "[5/8] evaluation",
-                 "[7/8] notebooks", "[8/8] REPORT.md"):
+    steps = ("[1/7] data", "[2/7] encoded caches", "[3/7] training", "[4/7] evaluation",
+             "[6/7] notebooks", "[7/7] REPORT.md")
+    for step in steps:
         assert step in stdout
-    assert "trainings not finished yet" in stdout  # the time estimate, before training
+    # the first screen comes before any step: device, disk, the plan and its estimate
+    first = stdout[:stdout.index(steps[0])]
+    for line in ("device: CPU", "disk: ", " free at ", "trainings not finished yet", "deeppco"):
+        assert line in first
+    assert "no terminal to ask" not in first  # tiny is short and small: nothing to ask
+
+
+def test_the_disk_estimate_is_within_30_percent_of_what_tiny_writes(results, home, plan):
+    written = {part: _bytes(home / folder) for part, folder in
+               (("data", "data"), ("caches", "cache"), ("runs", "runs"))}
+    for part, size in written.items():
+        assert plan.disk[part] == pytest.approx(size, rel=0.3), (part, plan.disk, written)
+    total = sum(written.values()) + _bytes(home / "results")
+    assert plan.bytes == pytest.approx(total, rel=0.3), (plan.disk, written)
+
+
+def test_too_little_disk_stops_before_anything_is_written(tmp_path, monkeypatch):
+    from pco import plan as plan_module
+    from pco.plan import PlanError
+    from pco.report import reproduce
+
+    monkeypatch.setenv("PCO_HOME", str(tmp_path))
+    monkeypatch.setattr(plan_module, "free_space", lambda path: (10 * 2**20, tmp_path))
+    with pytest.raises(PlanError, match=r"not enough disk at .*: this reproduction writes about "
+                                         r".* MB \(data .*\), 10.0 MB is free"):
+        reproduce("tiny")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_dry_run_prints_the_plan_and_writes_nothing(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "pco", "reproduce", "--profile", "tiny",
+                           "--dry-run"], capture_output=True, text=True, cwd=PROJECT_ROOT,
+                          env={**os.environ, "PCO_HOME": str(tmp_path)})
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "--dry-run: nothing trained, nothing written" in proc.stdout
+    for model in ("deeppco", "two_stream", "resnet18", "deepvo", "pointnet", "pointgrid",
+                  "deeppco_single_branch"):
+        assert f"\n{model} " in proc.stdout
+    assert "scans to simulate" in proc.stdout
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_estimate_times_only_the_runs_asked_for(tiny_root):
     import torch
 
     from pco.config import load_config
-    from pco.report import estimate_seconds
-
-    from pco.training_data import sample_counts
+    from pco.plan import estimate_seconds, training_samples
 
     cfg = load_config("tiny")
     assert estimate_seconds(cfg, torch.device("cpu"), []) == (0.0, {})
-    # seconds x samples/s = the samples those runs train on: 2 seeds, reversed + mirrored copies
-    samples = sum(sample_counts(cfg, "two_stream", cfg.data.train, 1).values())
+    # seconds x samples/s = the samples those runs train on: 2 seeds x one epoch's samples
     runs = [("two_stream", 0), ("two_stream", 1)]
     seconds, rates = estimate_seconds(cfg, torch.device("cpu"), runs)
     assert list(rates) == ["two_stream"] and rates["two_stream"] > 0
-    assert seconds * rates["two_stream"] == pytest.approx(2 * samples * 4 * cfg.train.epochs)
+    samples = training_samples(cfg, "two_stream")
+    assert seconds * rates["two_stream"] == pytest.approx(2 * samples * cfg.train.epochs)
+
+
+@pytest.mark.parametrize("model", ["deeppco", "two_stream", "deepvo", "pointnet"])
+@pytest.mark.parametrize("recipe", [{}, {"reverse_aug": False}, {"val_fraction": 0.3}])
+def test_training_samples_from_frame_counts_equal_the_training_set(tiny_root, model, recipe):
+    """The plan counts an epoch's samples without a cache: exactly what training iterates."""
+    from pco.config import for_model, load_config
+    from pco.plan import training_samples
+    from pco.splits import tail_split
+    from pco.training_data import make_datasets, sample_counts, window_for
+
+    cfg = load_config("tiny", {"recipes": {model: recipe}} if recipe else None)
+    mcfg = for_model(cfg, model)
+    t, window = mcfg.train, window_for(model, mcfg)
+    split = tail_split(sample_counts(mcfg, model, mcfg.data.train, window), t.val_fraction)
+    train_ds, _ = make_datasets(mcfg, model, split, window, t.reverse_aug, t.mirror_aug)
+    assert training_samples(cfg, model) == len(train_ds)
 
 
 @pytest.mark.parametrize("name", TABLES)

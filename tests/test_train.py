@@ -164,24 +164,70 @@ def test_seed_makes_cpu_run_repeatable(data, tmp_path):
     assert _states_equal(runs[0].model.state_dict(), runs[1].model.state_dict()) == 0.0
 
 
-def test_resume_equals_uninterrupted(data, tmp_path):
+def _killed_after_epoch(monkeypatch, epoch: int):
+    """Make training die (as if killed) right after it saved the checkpoint of ``epoch``."""
+    import pco.train as train_module
+
+    real = train_module.atomic_save
+
+    def save_then_die(obj, path):
+        real(obj, path)
+        if path.name == "checkpoint.pt" and obj["epoch"] == epoch:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(train_module, "atomic_save", save_then_die)
+
+
+def test_resume_equals_uninterrupted(data, tmp_path, monkeypatch):
     # dropout stays on (p = 0.5): the restored RNG states decide the masks of epoch 2
     straight = fit(_cfg(**{"train.epochs": 2}), FAST, run_dir=tmp_path / "a", progress=False,
                    verbose=False)
-    first = fit(_cfg(**{"train.epochs": 1}), FAST, runs_dir=tmp_path / "runs", progress=False,
+    with monkeypatch.context() as m:
+        _killed_after_epoch(m, 1)
+        with pytest.raises(KeyboardInterrupt):
+            fit(_cfg(**{"train.epochs": 2}), FAST, runs_dir=tmp_path / "runs", progress=False,
                 verbose=False)
-    assert len(read_metrics(first.dir)) == 1
-    rc = cli(["--resume", "latest", "--runs-dir", str(tmp_path / "runs"), "--epochs", "2",
-              "--no-progress"])
+    killed = (tmp_path / "runs" / "latest").resolve()
+    assert len(read_metrics(killed)) == 1
+    assert torch.load(killed / "checkpoint.pt", weights_only=False)["optimizer"] is not None
+    rc = cli(["--resume", "latest", "--runs-dir", str(tmp_path / "runs"), "--no-progress"])
     assert rc == 0
     a = torch.load(tmp_path / "a" / "checkpoint.pt", weights_only=False)
-    b = torch.load(first.dir / "checkpoint.pt", weights_only=False)
+    b = torch.load(killed / "checkpoint.pt", weights_only=False)
     assert b["epoch"] == 2
     assert _states_equal(a["model"], b["model"]) <= 1e-6
-    assert a["optimizer"]["state"].keys() == b["optimizer"]["state"].keys()
+    # a finished run keeps its weights, not the optimizer state (twice the weights on disk)
+    assert a["optimizer"] is None and b["optimizer"] is None
     assert [r["train_loss"] for r in read_metrics(tmp_path / "a")] == pytest.approx(
-        [r["train_loss"] for r in read_metrics(first.dir)], abs=1e-6)
+        [r["train_loss"] for r in read_metrics(killed)], abs=1e-6)
     assert straight.history[-1]["lr"] == b["history"][-1]["lr"]
+
+
+def test_a_finished_run_trains_further_with_fresh_adam_moments(data, tmp_path, capsys):
+    run = fit(_cfg(**{"train.epochs": 1}), FAST, runs_dir=tmp_path, progress=False,
+              verbose=False)
+    assert cli(["--resume", "latest", "--runs-dir", str(tmp_path), "--epochs", "2",
+                "--no-progress"]) == 0
+    assert "without optimizer state; Adam restarts its moments" in capsys.readouterr().out
+    assert [r["epoch"] for r in read_metrics(run.dir)] == [1, 2]
+
+
+def test_without_validation_the_last_epoch_is_kept(data, tmp_path):
+    """The paper's choice (val_fraction 0): the weights of the last epoch, whatever the loss."""
+    cfg = _cfg(**{"train.epochs": 3, "train.val_fraction": 0.0})
+    run = fit(cfg, FAST, run_dir=tmp_path / "run", progress=False, verbose=False)
+    assert run.best_epoch == 3 and all(r["best"] for r in run.history)
+    best = torch.load(tmp_path / "run" / "best.pt", weights_only=False)
+    last = torch.load(tmp_path / "run" / "checkpoint.pt", weights_only=False)
+    assert best["epoch"] == 3 and _states_equal(best["model"], last["model"]) == 0.0
+
+
+def test_standardize_is_an_option(data, tmp_path):
+    on = fit(_cfg(), FAST, run_dir=tmp_path / "on", progress=False, verbose=False, max_steps=1)
+    off = fit(_cfg(**{"train.standardize": False}), FAST, run_dir=tmp_path / "off",
+              progress=False, verbose=False, max_steps=1)
+    assert 0.0 < on.model.input_mean.item() < 1.0 and 0.0 < on.model.input_std.item() < 1.0
+    assert (off.model.input_mean.item(), off.model.input_std.item()) == (0.0, 1.0)
 
 
 def test_atomic_checkpoint_survives_a_crash_mid_save(tmp_path, monkeypatch):

@@ -45,7 +45,7 @@ except ImportError:  # Windows: no lock; do not generate one root from two proce
     fcntl = None
 from scipy.spatial.transform import Rotation
 
-from pco.config import PROJECT_ROOT, ConfigError, SensorConfig, load_config, parse_sequences
+from pco.config import ConfigError, SensorConfig, load_config, parse_sequences, work_root
 from pco.data.kitti import KittiError, camera_to_velodyne, read_poses, velodyne_to_camera
 from pco.data.kitti import write_calib
 from pco.data.kitti import write_poses, write_scan
@@ -375,8 +375,8 @@ def cli(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         cfg = load_config(args.profile)
-        root = Path(args.root or cfg.data.synthetic_root or PROJECT_ROOT / "data"
-                    / f"synthetic-{cfg.name}")
+        root = Path(args.root or cfg.data.synthetic_root
+                    or work_root() / "data" / f"synthetic-{cfg.name}")
         sequences = parse_sequences(args.sequences) if args.sequences else cfg.data.sequences
         frames = cfg.data.frames if args.frames is None else args.frames
         seed = cfg.data.seed if args.seed is None else args.seed

@@ -34,15 +34,15 @@ def _single_branch(input_shape, **options):
 
 #: name -> (constructor, the options it takes)
 _REGISTRY: dict[str, tuple[Callable[..., PoseModel], tuple[str, ...]]] = {
-    "deeppco": (DeepPCO, ("dropout", "head")),
-    "translation_subnet": (TranslationSubNet, ("dropout", "head")),   # Table II
-    "flownet_subnet": (FlowNetSubNet, ("dropout", "head")),           # Table II
-    "deeppco_single_branch": (_single_branch, ("dropout",)),          # Table III
-    "two_stream": (TwoStream, ("dropout",)),                          # the baselines, Table I
-    "resnet18": (ResNet18, ()),
-    "deepvo": (DeepVO, ("dropout", "hidden")),
-    "pointnet": (PointNet, ("dropout",)),
-    "pointgrid": (PointGrid, ("dropout",)),
+    "deeppco": (DeepPCO, ("dropout", "head", "width")),
+    "translation_subnet": (TranslationSubNet, ("dropout", "head", "width")),   # Table II
+    "flownet_subnet": (FlowNetSubNet, ("dropout", "head", "width")),           # Table II
+    "deeppco_single_branch": (_single_branch, ("dropout", "width")),           # Table III
+    "two_stream": (TwoStream, ("dropout", "width")),                   # the baselines, Table I
+    "resnet18": (ResNet18, ("width",)),
+    "deepvo": (DeepVO, ("dropout", "hidden", "width")),
+    "pointnet": (PointNet, ("dropout", "width")),
+    "pointgrid": (PointGrid, ("dropout", "width")),
 }
 
 ENCODING = {name: "panoramic" for name in _REGISTRY}
@@ -74,7 +74,8 @@ def build(name: str, input_shape: Sequence[int], flownet_weights: str | None = N
     """Model ``name`` for one sample of shape ``input_shape`` (no batch axis).
 
     ``options``: ``dropout`` (FC heads), ``head`` ("two_branch"/"single_branch"),
-    ``hidden`` (DeepVO's LSTM). ``flownet_weights``: a FlowNetS checkpoint loaded
+    ``hidden`` (DeepVO's LSTM), ``width`` (every channel count times this, ``model.width``).
+    ``flownet_weights``: a FlowNetS checkpoint loaded
     into the model's FlowNet encoder (DeepPCO, its FlowNet sub-network, DeepVO).
     """
     if name not in _REGISTRY:

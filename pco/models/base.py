@@ -43,6 +43,17 @@ def conv_leaky(c_in: int, c_out: int, kernel: int, stride: int = 1) -> nn.Sequen
     return nn.Sequential(conv, leaky())
 
 
+def scaled(channels: int, width: float) -> int:
+    """A layer's channel count at network width ``width`` (the same topology, fewer channels).
+
+    ``width`` multiplies every hidden channel count of a network (``model.width`` of a
+    profile; 1 is the paper's network exactly); at least one channel is kept.
+    """
+    if not width > 0:
+        raise ModelError(f"width must be positive, got {width!r}")
+    return max(1, int(round(channels * width)))
+
+
 def _per_axis(value, n: int) -> tuple[int, ...]:
     return tuple(value) if isinstance(value, (tuple, list)) else (value,) * n
 

@@ -31,6 +31,9 @@ conv6       512 -> 256  3       2       a sixth stride-2 layer and fewer channel
                                         7,424 at 64x1800, 1,024 at 16x256
 ==========  ==========  ======  ======  ========================================
 
+``width`` (``model.width``) scales every channel count above but the 2 inputs, as it
+scales FlowNetS's: the same layers with fewer filters.
+
 Strides instead of pooling, because the paper found max pooling hurts; six
 stride-2 layers, like FlowNetS's six, so both sub-networks end on the same
 map size. The whole sub-network costs about a tenth of FlowNetS (0.6 vs
@@ -44,7 +47,7 @@ from collections import OrderedDict
 import torch
 from torch import nn
 
-from pco.models.base import ModelError, PoseModel, conv_leaky, conv_output_size
+from pco.models.base import ModelError, PoseModel, conv_leaky, conv_output_size, scaled
 from pco.models.flownet import FlowNetSEncoder
 from pco.models.heads import make_head
 
@@ -63,12 +66,15 @@ def _check_pair_shape(input_shape) -> tuple[int, int, int]:
 class TranslationSubNet(PoseModel):
     """Fully convolutional trunk + two-branch head, 6-DoF output (Table II: alone)."""
 
-    def __init__(self, input_shape, head: str = "two_branch", dropout: float = 0.5):
+    def __init__(self, input_shape, head: str = "two_branch", dropout: float = 0.5,
+                 width: float = 1.0):
         super().__init__(_check_pair_shape(input_shape))
+        layers = [(c_in if i == 0 else scaled(c_in, width), scaled(c_out, width), k, s)
+                  for i, (c_in, c_out, k, s) in enumerate(TRANSLATION_LAYERS)]
         self.convs = nn.Sequential(OrderedDict(
-            (f"conv{i + 1}", conv_leaky(*spec)) for i, spec in enumerate(TRANSLATION_LAYERS)))
+            (f"conv{i + 1}", conv_leaky(*spec)) for i, spec in enumerate(layers)))
         h, w = conv_output_size(self.convs, self.input_shape[1:])
-        self.head = make_head(head, TRANSLATION_LAYERS[-1][1] * h * w, dropout)
+        self.head = make_head(head, layers[-1][1] * h * w, dropout)
 
     def head_outputs(self, x: torch.Tensor) -> torch.Tensor:
         return self.head(self.convs(x)).unsqueeze(0)
@@ -77,11 +83,12 @@ class TranslationSubNet(PoseModel):
 class FlowNetSubNet(PoseModel):
     """FlowNetS encoder on the pair replicated to 6 channels + two-branch head, 6-DoF output."""
 
-    def __init__(self, input_shape, head: str = "two_branch", dropout: float = 0.5):
+    def __init__(self, input_shape, head: str = "two_branch", dropout: float = 0.5,
+                 width: float = 1.0):
         super().__init__(_check_pair_shape(input_shape))
-        self.encoder = FlowNetSEncoder()
+        self.encoder = FlowNetSEncoder(width)
         h, w = conv_output_size(self.encoder, self.input_shape[1:])
-        self.head = make_head(head, FlowNetSEncoder.out_channels * h * w, dropout)
+        self.head = make_head(head, self.encoder.out_channels * h * w, dropout)
 
     @staticmethod
     def replicate(x: torch.Tensor) -> torch.Tensor:
@@ -97,10 +104,11 @@ class DeepPCO(PoseModel):
 
     n_heads = 2
 
-    def __init__(self, input_shape, head: str = "two_branch", dropout: float = 0.5):
+    def __init__(self, input_shape, head: str = "two_branch", dropout: float = 0.5,
+                 width: float = 1.0):
         super().__init__(_check_pair_shape(input_shape))
-        self.translation = TranslationSubNet(input_shape, head, dropout)
-        self.flownet = FlowNetSubNet(input_shape, head, dropout)
+        self.translation = TranslationSubNet(input_shape, head, dropout, width)
+        self.flownet = FlowNetSubNet(input_shape, head, dropout, width)
 
     def head_outputs(self, x: torch.Tensor) -> torch.Tensor:
         return torch.cat([self.translation.head_outputs(x), self.flownet.head_outputs(x)], 0)

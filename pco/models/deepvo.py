@@ -10,6 +10,8 @@ channels exactly as DeepPCO's FlowNet sub-network does, so
 ``(B, T, 6)``; ``heads=True`` gives ``(1, B, T, 6)``. Any T works: the
 window length used at build time is only the default shape.
 
+``width`` scales FlowNetS's filters and the LSTM's hidden units alike.
+
 Choices that are ours: dropout 0.5 between the LSTM layers and on its output
 (DeepVO uses dropout but gives no rate), and no pooling before the LSTM (as in
 DeepVO), which makes its input 4,096 wide at 16x256 and 29,696 at 64x1800
@@ -22,7 +24,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from pco.models.base import ModelError, PoseModel, conv_output_size
+from pco.models.base import ModelError, PoseModel, conv_output_size, scaled
 from pco.models.deeppco import FlowNetSubNet
 from pco.models.flownet import FlowNetSEncoder
 
@@ -32,14 +34,16 @@ HIDDEN = 1000  # DeepVO's LSTM width
 class DeepVO(PoseModel):
     """FlowNetS features of every pair -> LSTM(2 layers) -> FC 6, one pose per step."""
 
-    def __init__(self, input_shape, hidden: int = HIDDEN, dropout: float = 0.5):
+    def __init__(self, input_shape, hidden: int = HIDDEN, dropout: float = 0.5,
+                 width: float = 1.0):
         shape = tuple(int(s) for s in input_shape)
         if len(shape) != 4 or shape[1] != 2:
             raise ModelError(f"DeepVO takes a window of pairs (T, 2, H, W), got {shape}")
         super().__init__(shape)
-        self.encoder = FlowNetSEncoder()
+        self.encoder = FlowNetSEncoder(width)
         h, w = conv_output_size(self.encoder, shape[2:])
-        self.lstm = nn.LSTM(FlowNetSEncoder.out_channels * h * w, hidden, num_layers=2,
+        hidden = scaled(hidden, width)
+        self.lstm = nn.LSTM(self.encoder.out_channels * h * w, hidden, num_layers=2,
                             batch_first=True, dropout=dropout)
         self.dropout = nn.Dropout(dropout)
         self.fc = nn.Linear(hidden, 6)

@@ -47,7 +47,7 @@ from pathlib import Path
 import torch
 from torch import nn
 
-from pco.models.base import ModelError, conv_leaky
+from pco.models.base import ModelError, conv_leaky, scaled
 
 #: (name, in, out, kernel, stride) of FlowNetS's contracting part
 FLOWNETS_LAYERS = (
@@ -61,14 +61,19 @@ DECODER_PREFIXES = ("deconv", "predict_flow", "upsampled_flow")
 
 
 class FlowNetSEncoder(nn.Module):
-    """FlowNetS conv1 ... conv6_1 on a 6-channel image pair; returns the conv6_1 map."""
+    """FlowNetS conv1 ... conv6_1 on a 6-channel image pair; returns the conv6_1 map.
 
-    out_channels = 1024
+    ``width`` scales every layer's output channels (``scaled``): the same ten layers,
+    kernels and strides with fewer filters; conv1 still takes the 6 input channels.
+    """
 
-    def __init__(self):
+    def __init__(self, width: float = 1.0):
         super().__init__()
+        self.width = float(width)
         for name, c_in, c_out, k, s in FLOWNETS_LAYERS:
-            self.add_module(name, conv_leaky(c_in, c_out, k, s))
+            c_in = c_in if name == "conv1" else scaled(c_in, width)
+            self.add_module(name, conv_leaky(c_in, scaled(c_out, width), k, s))
+        self.out_channels = scaled(FLOWNETS_LAYERS[-1][2], width)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         for layer in self.children():
@@ -178,6 +183,11 @@ def load_flownet_weights(model: nn.Module, path: str | Path, trusted: bool = Fal
     """
     path = Path(path)
     encoder = _find_encoder(model)
+    if encoder.width != 1.0:
+        raise FlowNetWeightsError(
+            f"FlowNet checkpoint {path}: pretrained FlowNetS weights fit only the exact network "
+            f"(model.width 1), this encoder has width {encoder.width:g}; set model.width: 1 or "
+            "train without train.flownet_weights")
     state = _read_state_dict(path, trusted)
     names = [n for n, *_ in FLOWNETS_LAYERS]
     if not any(f"{n}.0.weight" in state for n in names):

@@ -6,7 +6,8 @@ here; the architecture is torchvision's ``resnet18`` layer for layer
 BasicBlocks with 64-128-256-512 channels, 1x1 stride-2 projection shortcuts,
 global average pool, one FC) with two changes that the task needs: the stem
 takes 2 channels (the stacked pair) and the FC outputs the 6-DoF pose
-instead of 1000 classes. The initialisation follows torchvision's (Kaiming
+instead of 1000 classes. ``width`` scales the base width 64 (and so every stage:
+64-128-256-512 at width 1). The initialisation follows torchvision's (Kaiming
 normal convs, BN weight 1 and bias 0). Global average pooling makes it accept
 any H x W, so unlike the other models its size does not grow with the input.
 """
@@ -16,7 +17,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from pco.models.base import PoseModel
+from pco.models.base import PoseModel, scaled
 from pco.models.deeppco import _check_pair_shape
 
 
@@ -44,20 +45,21 @@ class BasicBlock(nn.Module):
 class ResNet18(PoseModel):
     """torchvision resnet18 with a 2-channel stem and a 6-DoF FC."""
 
-    def __init__(self, input_shape, outputs: int = 6):
+    def __init__(self, input_shape, outputs: int = 6, width: float = 1.0):
         super().__init__(_check_pair_shape(input_shape))
-        self.conv1 = nn.Conv2d(2, 64, 7, 2, 3, bias=False)
-        self.bn1 = nn.BatchNorm2d(64)
+        base = scaled(64, width)
+        self.conv1 = nn.Conv2d(2, base, 7, 2, 3, bias=False)
+        self.bn1 = nn.BatchNorm2d(base)
         self.relu = nn.ReLU(inplace=True)
         self.maxpool = nn.MaxPool2d(3, 2, 1)
-        stages, c_in = [], 64
-        for i, c_out in enumerate((64, 128, 256, 512)):
+        stages, c_in = [], base
+        for i, c_out in enumerate((base, 2 * base, 4 * base, 8 * base)):
             stride = 1 if i == 0 else 2
             stages.append(nn.Sequential(BasicBlock(c_in, c_out, stride), BasicBlock(c_out, c_out)))
             c_in = c_out
         self.layer1, self.layer2, self.layer3, self.layer4 = stages
         self.avgpool = nn.AdaptiveAvgPool2d(1)
-        self.fc = nn.Linear(512, outputs)
+        self.fc = nn.Linear(c_in, outputs)
         for m in self.modules():
             if isinstance(m, nn.Conv2d):
                 nn.init.kaiming_normal_(m.weight, mode="fan_out", nonlinearity="relu")

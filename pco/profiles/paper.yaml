@@ -1,4 +1,7 @@
-# paper: the settings of Section V-B on real KITTI 00-10 (synthetic when PCO_KITTI_ROOT is unset).
+# paper: Section V-B and nothing more, on real KITTI 00-10 (synthetic when PCO_KITTI_ROOT is
+# unset). Every training setting is the default of pco.config.TrainConfig: Adam 1e-4 halved
+# every 10 epochs, 30 epochs, batch 8, k = 100, the last epoch, no augmentation, the exact
+# networks (model.width 1); pretrained FlowNetS with --set train.flownet_weights=PATH.
 name: paper
 data:
   sequences: ["00", "01", "02", "03", "04", "05", "06", "07", "08", "09", "10"]
@@ -12,10 +15,5 @@ encoding:
   grid_size: [64, 64, 16]
   grid_points: 4
 train:
-  epochs: 30
-  batch_size: 8
-  lr: 0.0001
-  lr_step: 10
-  lr_gamma: 0.5
   num_workers: 4
   seeds: [0, 1, 2, 3, 4]            # Table II: five independent runs

@@ -13,11 +13,19 @@ encoding:
   pointnet_points: 512
   grid_size: [16, 16, 4]
   grid_points: 2
+model:
+  width: 0.25                       # the quick profile's networks
 train:
   epochs: 2
   batch_size: 8
   lr_step: 1                        # halve every epoch so the schedule is exercised
   num_workers: 0
   seeds: [0, 1]
+  # the quick profile's additions to Section V-B, so tiny runs the same code paths
+  dropout: 0.2
+  reverse_aug: true
+  mirror_aug: true
+  val_fraction: 0.1
+  standardize: true
 eval:
   segment_lengths: [5, 10, 15, 20]  # tiny drives are ~40 m: the devkit's 100-800 m would be empty

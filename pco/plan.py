@@ -1,0 +1,294 @@
+"""What a reproduction will cost, before it writes anything: trainings, time, disk, device.
+
+``python -m pco reproduce`` prints this first screen and stops when the disk it needs
+exceeds the free space; ``--dry-run`` prints it and stops anyway::
+
+    plan = make_plan(cfg, device)      # reads what exists, times each model, writes nothing
+    print(plan.first_screen())
+    plan.check_disk()                  # PlanError naming the folder and both sizes
+
+Time: each planned model takes three optimizer steps on random tensors of its own input
+shape, in the trainer's precision and with its Adam (``pco.train.train_one_epoch``), after
+one untimed step; its epochs cost its training samples (augmented copies included) at that
+rate. Sample counts come from the frame counts, so no cache is needed. Validation,
+evaluation, data and notebooks are left out: an estimate, not a promise.
+
+Disk: the bytes of each scan (the simulated sensor's rays that return, 16 bytes a point),
+of each encoded scan, and of each run's weights (``best.pt`` and ``checkpoint.pt``; the
+optimizer state a running training also holds is counted as headroom), from the sizes of
+the profile. Only what is not there yet counts.
+"""
+
+from __future__ import annotations
+
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pco.config import PROJECT_ROOT, Config, for_model, work_root
+
+#: fraction of the simulated rays that return a point (dropout 5 %, sky above the horizon):
+#: 0.92 of 64 x 1024 rays per scan on the quick drives (58-61k points, ``pco simulate``)
+RETURN_FRACTION = 0.92
+POINT_BYTES = 16  # x, y, z, reflectance as float32 (KITTI's .bin)
+RESULTS_BYTES = 30 * 2**20  # REPORT.md, tables, figures and executed notebooks (measured: < 20 MB)
+ASK_SECONDS = 3600  # on a terminal, ask before a run estimated longer than this
+ASK_BYTES = 5 * 2**30  # ... or writing more than this
+
+
+class PlanError(RuntimeError):
+    """The reproduction cannot start: not enough disk, or the user said no."""
+
+
+@dataclass
+class Training:
+    """One training of the plan: a model at a seed, and what it costs."""
+
+    model: str
+    seed: int
+    epochs: int
+    samples: int  # per epoch, augmented copies included (DeepVO: windows)
+    status: str  # "train", "resume" or "reuse"
+    precision: str = "float32"
+    samples_per_s: float | None = None
+    parameters: int = 0  # weights and buffers, 4 bytes each on disk
+
+    @property
+    def seconds(self) -> float:
+        if self.status == "reuse" or not self.samples_per_s:
+            return 0.0
+        return self.samples * self.epochs / self.samples_per_s
+
+
+@dataclass
+class Plan:
+    cfg: Config
+    device: str
+    trainings: list[Training] = field(default_factory=list)
+    disk: dict[str, int] = field(default_factory=dict)  # what -> bytes still to be written
+    headroom: int = 0  # bytes held while a run trains (its optimizer state), freed at its end
+    free: int = 0  # bytes free where the files go
+    where: Path = PROJECT_ROOT  # the folder whose disk holds data/, cache/, runs/
+    scans_to_simulate: int = 0
+
+    @property
+    def seconds(self) -> float:
+        return sum(t.seconds for t in self.trainings)
+
+    @property
+    def bytes(self) -> int:
+        return sum(self.disk.values())
+
+    def check_disk(self) -> None:
+        """PlanError when the files to write (and one run's headroom) exceed the free space."""
+        need = self.bytes + self.headroom
+        if need > self.free:
+            raise PlanError(f"not enough disk at {self.where}: this reproduction writes about "
+                            f"{_size(need)} ({', '.join(f'{k} {_size(v)}' for k, v in self.disk.items())}"
+                            f"), {_size(self.free)} is free. Free some space, or choose a smaller "
+                            "profile (--profile quick or tiny).")
+
+    def needs_asking(self) -> bool:
+        """A long or large run: on a terminal, ask before starting."""
+        return self.seconds > ASK_SECONDS or self.bytes > ASK_BYTES
+
+    def first_screen(self) -> str:
+        cfg = self.cfg
+        data = ("real KITTI" if cfg.uses_real_kitti else "synthetic KITTI (simulated HDL-64E)")
+        lines = [f"pco reproduce: profile '{cfg.name}' on {data} at {_relative(cfg.data_root)}",
+                 f"device: {self.device}",
+                 f"disk: {_size(self.bytes)} to write ("
+                 + ", ".join(f"{k} {_size(v)}" for k, v in self.disk.items())
+                 + f"), {_size(self.free)} free at {self.where}",
+                 "", f"{'training':<24}{'seed':>5}{'epochs':>7}{'samples':>9}{'precision':>10}"
+                 f"{'samples/s':>10}{'min':>6}  status"]
+        for t in self.trainings:
+            rate = f"{t.samples_per_s:.0f}" if t.samples_per_s else "-"
+            lines.append(f"{t.model:<24}{t.seed:>5}{t.epochs:>7}{t.samples:>9}{t.precision:>10}"
+                         f"{rate:>10}{t.seconds / 60:>6.1f}  {t.status}")
+        todo = [t for t in self.trainings if t.status != "reuse"]
+        lines += ["", f"time: about {self.seconds / 60:.0f} min for the {len(todo)} of "
+                  f"{len(self.trainings)} trainings not finished yet (timed here; data, "
+                  "caches, evaluation and notebooks come on top)"]
+        if self.scans_to_simulate:
+            lines.append(f"data: {self.scans_to_simulate} scans to simulate first")
+        return "\n".join(lines)
+
+
+def _size(n: float) -> str:
+    for unit, scale in (("GB", 2**30), ("MB", 2**20), ("kB", 2**10)):
+        if n >= scale:
+            return f"{n / scale:.1f} {unit}"
+    return f"{int(n)} B"
+
+
+def _relative(path: Path) -> str:
+    """A path under the project (or ``PCO_HOME``) as ``data/...``; others as they are."""
+    for root in (work_root(), PROJECT_ROOT):
+        try:
+            return str(Path(path).resolve().relative_to(Path(root).resolve()))
+        except ValueError:
+            continue
+    return str(path)
+
+
+def planned_runs(cfg: Config) -> list[tuple[str, int]]:
+    """(model, seed) of every training the tables need, DeepPCO first.
+
+    DeepPCO once per seed (Table II reads its two sub-networks out of these runs,
+    ``pco.experiments.SUBNETWORKS``), the other Table I models and the single-branch
+    ablation of Table III once, at ``train.seed``.
+    """
+    from pco import experiments as ex
+
+    runs = [("deeppco", seed) for seed in (cfg.train.seed, *cfg.train.seeds)]
+    runs += [(m, cfg.train.seed) for m in (*ex.TABLE_I_MODELS, *ex.TABLE_III_MODELS)]
+    return list(dict.fromkeys(runs))
+
+
+def frame_counts(cfg: Config) -> dict[str, int]:
+    """Scans per sequence: counted where the data exist, the profile's frames where not yet."""
+    out = {}
+    for seq in cfg.data.sequences:
+        folder = Path(cfg.data_root) / "sequences" / seq / "velodyne"
+        n = sum(1 for _ in folder.glob("*.bin")) if folder.is_dir() else 0
+        out[seq] = n if (cfg.uses_real_kitti or n >= cfg.data.frames) else cfg.data.frames
+    return out
+
+
+def training_samples(cfg: Config, model_name: str, frames: dict[str, int] | None = None) -> int:
+    """Samples of one epoch of ``model_name`` under its recipe, augmented copies included.
+
+    The same count ``pco.training_data.make_datasets`` gives, from frame counts alone:
+    the pairs (or windows) of each training drive, less its validation tail.
+    """
+    from pco.splits import tail_split
+    from pco.training_data import window_for
+
+    mcfg = for_model(cfg, model_name)
+    t, window = mcfg.train, window_for(model_name, mcfg)
+    frames = frames or frame_counts(mcfg)
+    counts = {s: max(frames[s] - window, 0) for s in mcfg.data.train}
+    split = tail_split(counts, t.val_fraction)
+    starts = sum(-(-(b - a) // window) for _, a, b in split.train)  # every window-th start
+    return starts * (2 if t.reverse_aug else 1) * (2 if t.mirror_aug else 1)
+
+
+def time_model(cfg: Config, model_name: str, device) -> tuple[float, str, int]:
+    """(samples/s of the trainer's step, its precision, parameter count) on random tensors."""
+    import torch
+
+    from pco.models import build, input_shape, n_parameters
+    from pco.train import _adam, build_options, mixed_precision, precision_name, train_one_epoch
+    from pco.training_data import window_for
+
+    mcfg = for_model(cfg, model_name)
+    t, window = mcfg.train, window_for(model_name, mcfg)
+    shape = input_shape(model_name, mcfg.encoding, window=window)
+    model = build(model_name, shape, **build_options(model_name, mcfg)).to(device)
+    amp = mixed_precision(device, model) if t.amp else None
+    step = dict(k=t.k, device=device, amp_dtype=amp,
+                scaler=torch.amp.GradScaler("cuda") if amp == torch.float16 else None)
+    opt = _adam(model, t, device)
+    x = torch.rand(t.batch_size, *shape, device=device)
+    y = torch.zeros(t.batch_size, *((window, 6) if window > 1 else (6,)), device=device)
+    train_one_epoch(model, [(x, y)], opt, **step)  # warm-up: kernels chosen, memory taken
+    rate = train_one_epoch(model, [(x, y)] * 3, opt, **step)["samples_per_s"]
+    return rate, precision_name(amp), n_parameters(model) + sum(b.numel() for b in model.buffers())
+
+
+def estimate_seconds(cfg: Config, device, runs: list[tuple[str, int]] | None = None
+                     ) -> tuple[float, dict]:
+    """(seconds for the trainings ``runs``, model -> samples/s) from timed steps here.
+
+    ``runs``: (model, seed) pairs, default ``planned_runs(cfg)``; only their models are timed.
+    """
+    runs = planned_runs(cfg) if runs is None else list(runs)
+    frames = frame_counts(cfg)
+    rates, seconds = {}, 0.0
+    for name in dict.fromkeys(m for m, _ in runs):
+        rates[name] = time_model(cfg, name, device)[0]
+        epochs = for_model(cfg, name).train.epochs
+        seconds += (sum(m == name for m, _ in runs) * training_samples(cfg, name, frames)
+                    * epochs / rates[name])
+    return seconds, rates
+
+
+def _encoded_bytes(cfg: Config, encoding: str) -> int:
+    import numpy as np
+
+    from pco.dataset import STORE_DTYPE
+    from pco.encodings import output_spec
+
+    shape, dtype = output_spec(encoding, cfg)
+    return int(np.prod(shape)) * np.dtype(STORE_DTYPE.get(encoding, dtype)).itemsize
+
+
+def disk_estimate(cfg: Config, frames: dict[str, int], trainings: list[Training]
+                  ) -> tuple[dict[str, int], int]:
+    """({"data", "caches", "runs", "results"} -> bytes not yet on disk, headroom bytes)."""
+    from pco.dataset import cache_stem
+    from pco.models import ENCODING
+
+    s = cfg.sensor
+    scan = s.beams * s.azimuth_steps * RETURN_FRACTION * POINT_BYTES
+    data = 0 if cfg.uses_real_kitti else sum(
+        cfg.data.frames for seq in cfg.data.sequences
+        if not (Path(cfg.data_root) / "sequences" / seq / ".pco-synthetic.json").is_file()
+        or frames[seq] < cfg.data.frames) * scan
+    caches = 0
+    for encoding in sorted(set(ENCODING.values())):
+        for seq, n in frames.items():
+            try:
+                stem = cache_stem(cfg, encoding, seq)[0]
+                if (cfg.cache_dir / f"{stem}.npy").is_file():
+                    continue
+            except Exception:  # noqa: BLE001 - no data yet: nothing cached either
+                pass
+            caches += n * (_encoded_bytes(cfg, encoding) + 128)  # + its poses (4x4 float64)
+    weights = [4 * t.parameters for t in trainings if t.status != "reuse"]
+    runs = 2 * sum(weights)  # best.pt and the last weights in checkpoint.pt
+    headroom = 2 * max(weights, default=0)  # Adam's two moments while a run trains
+    return ({"data": int(data), "caches": int(caches), "runs": int(runs),
+             "results": RESULTS_BYTES}, int(headroom))
+
+
+def free_space(path: Path) -> tuple[int, Path]:
+    """Free bytes on the disk that holds ``path`` (its nearest existing folder)."""
+    path = Path(path).resolve()
+    while not path.exists():
+        path = path.parent
+    return shutil.disk_usage(path).free, path
+
+
+def make_plan(cfg: Config, device, device_name: str | None = None, fresh: bool = False) -> Plan:
+    """Every training with its status and cost, and the disk it writes; writes nothing.
+
+    ``fresh``: runs and caches will be dropped first, so nothing counts as reused."""
+    from pco import experiments as ex
+
+    frames = frame_counts(cfg)
+    have_data = cfg.uses_real_kitti or all(
+        (Path(cfg.data_root) / "sequences" / seq / ".pco-synthetic.json").is_file()
+        and frames[seq] >= cfg.data.frames for seq in cfg.data.sequences)
+    timed: dict[str, tuple[float, str, int]] = {}
+    trainings = []
+    for model, seed in planned_runs(cfg):
+        mcfg = for_model(cfg, model)
+        status = "train"
+        if have_data and not fresh:
+            run, done = ex.find_run(ex._with_seed(mcfg, seed), model)
+            status = "reuse" if done else ("resume" if run is not None else "train")
+        if model not in timed:
+            timed[model] = time_model(cfg, model, device)
+        rate, precision, params = timed[model]
+        trainings.append(Training(model, seed, mcfg.train.epochs,
+                                  training_samples(cfg, model, frames), status, precision,
+                                  rate, params))
+    disk, headroom = disk_estimate(cfg, frames, trainings)
+    free, where = free_space(work_root())
+    missing = 0 if cfg.uses_real_kitti else sum(
+        cfg.data.frames for s in cfg.data.sequences
+        if not (Path(cfg.data_root) / "sequences" / s / ".pco-synthetic.json").is_file())
+    return Plan(cfg, device_name or str(device), trainings, disk, headroom, free, where,
+                missing)
