@@ -24,9 +24,10 @@ test: $(STAMP)
 	PCO_PROFILE=tiny PCO_STATIC_PLOTS=1 $(PY) -m pytest
 
 # The main job on the embedded default (synthetic KITTI) unless PCO_KITTI_ROOT is set.
-# YES=1: do not ask before a run over an hour or 5 GB (scripts, CI)
+# YES=1: do not ask before a run over an hour or 5 GB (scripts, CI); PUBLISH=docs/results/quick:
+# also copy the report, tables and figures there and rewrite the README's results block
 reproduce: $(STAMP)
-	$(PY) -m pco reproduce --profile $(PROFILE) $(if $(YES),--yes)
+	$(PY) -m pco reproduce --profile $(PROFILE) $(if $(YES),--yes) $(if $(PUBLISH),--publish $(PUBLISH))
 
 # the plan (trainings, time, disk, device) and nothing else
 dry-run: $(STAMP)

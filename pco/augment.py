@@ -85,7 +85,14 @@ class Mirrored(Dataset):
         return self._mirror(x, y) if index % (2 * n) >= n else (x, y)
 
     def __getitems__(self, indices):
-        """One vectorized gather from the wrapped dataset, then the mirrored ones flipped."""
+        """One vectorized gather from the wrapped dataset, then the mirrored ones flipped at once."""
         n, index = len(self.dataset), np.asarray(indices) % (2 * len(self.dataset))
         items = self.dataset.__getitems__((index % n).tolist())
-        return [self._mirror(x, y) if i >= n else (x, y) for i, (x, y) in zip(index, items)]
+        flip = np.flatnonzero(index >= n)
+        if len(flip):  # one mirror_input over the stacked items, not one per item
+            x = mirror_input(torch.stack([items[i][0] for i in flip]), self.encoding,
+                             self.grid_extent)
+            y = mirror_target(torch.stack([items[i][1] for i in flip]))
+            for j, i in enumerate(flip):
+                items[i] = (x[j], y[j])
+        return items

@@ -1,4 +1,16 @@
-"""Hyper-parameter selection by k-fold cross-validation over the training sequences.
+"""Hyper-parameter selection: on the validation tails, or by k-fold cross-validation.
+
+Every choice of a profile is made here, never on the test sequences.
+
+``compare_on_validation``: every setting of a small grid trained once per seed on the
+training pairs and scored on the held-out tail of each training drive (the split that
+``fit`` uses to pick its best epoch); the table gives the validation ``t_rel`` and
+``r_rel`` at each run's best epoch, their mean over the seeds, and the setting with the
+lowest mean ``t_rel``:
+
+    python -m pco train --model translation_subnet --grid encoding.max_range=40,120 --seeds 0 1
+
+k-fold cross-validation (below) scores each setting on whole held-out drives instead.
 
 The paper chose its settings by 8-fold cross-validation (Section V-B). For every
 setting of a small grid (``{"train.lr": [1e-4, 5e-4]}``) the model is trained k
@@ -119,6 +131,65 @@ def cross_validate(cfg: Config, model_name: str, k: int, grid: dict[str, list] |
             print(f"  {json.dumps(r['setting']) if r['setting'] else 'profile':<40} "
                   f"val {r['mean']:.4f} +- {r['std']:.4f}{mark}")
     return {"dir": cv_dir, "results": results, "best": best}
+
+
+def compare_on_validation(cfg: Config, model_name: str, grid: dict[str, list],
+                          seeds: list[int], *, runs_dir: Path | str | None = None,
+                          verbose: bool = True, **fit_options) -> dict:
+    """Each grid setting x seed trained once, scored on the validation tails; writes
+    ``compare.jsonl`` and ``compare.md`` in a new ``<timestamp>-<model>-compare`` folder.
+
+    Returns ``{"dir", "results": [{"setting", "seed", "t_rel_m", "r_rel_deg", "best_epoch"}],
+    "summary": [{"setting", "t_rel_m", "r_rel_deg", "runs"}], "best"}``; t_rel is the
+    validation translation RMSE at the run's best epoch over the three axes (m), r_rel the
+    orientation's (deg), as in Table I.
+    """
+    from pco.train import fit
+
+    if cfg.train.val_fraction <= 0:
+        raise ConfigError("comparing on validation needs train.val_fraction > 0")
+    candidates = settings(grid or {})
+    cfgs = [with_overrides(cfg, s) for s in candidates]  # bad values fail before any training
+    folder = new_run_dir(runs_dir or cfg.runs_dir, f"{model_name}-compare")
+    write_yaml(folder / "config.yaml", cfg.to_dict())
+    results = []
+    for s, (setting, cfg_s) in enumerate(zip(candidates, cfgs)):
+        for seed in seeds:
+            run_cfg = with_overrides(cfg_s, {"train.seed": int(seed)})
+            run = fit(run_cfg, model_name, run_dir=folder / f"setting{s}-seed{seed}",
+                      checkpoints=False, verbose=False, **fit_options)
+            best = run.history[run.best_epoch - 1]
+            line = {"setting": setting, "seed": int(seed), "best_epoch": run.best_epoch,
+                    "t_rel_m": best["val_t_rmse_m"] / 3 ** 0.5,
+                    "r_rel_deg": best["val_r_rmse_deg"] / 3 ** 0.5}
+            results.append(line)
+            _append(folder, line, True)
+            if verbose:
+                print(f"{json.dumps(setting) if setting else 'profile'} seed {seed}: validation "
+                      f"t_rel {line['t_rel_m']:.4f} m, r_rel {line['r_rel_deg']:.4f} deg "
+                      f"(epoch {run.best_epoch})", flush=True)
+    summary = []
+    for setting in candidates:
+        mine = [r for r in results if r["setting"] == setting]
+        summary.append({"setting": setting, "runs": len(mine),
+                        "t_rel_m": float(np.mean([r["t_rel_m"] for r in mine])),
+                        "r_rel_deg": float(np.mean([r["r_rel_deg"] for r in mine]))})
+    best = min(summary, key=lambda r: r["t_rel_m"])
+    _append(folder, {"best": best}, True)
+    lines = [f"# {model_name} on the validation tails of profile `{cfg.name}`", "",
+             "| setting | " + " | ".join(f"seed {s}: t_rel (m)" for s in seeds)
+             + " | mean t_rel (m) | mean r_rel (deg) |",
+             "|:--|" + "--:|" * (len(seeds) + 2)]
+    for row in summary:
+        per_seed = [r for r in results if r["setting"] == row["setting"]]
+        name = ", ".join(f"{k}={v}" for k, v in row["setting"].items()) or "profile"
+        mark = " (best)" if row is best else ""
+        lines.append(f"| {name}{mark} | " + " | ".join(f"{r['t_rel_m']:.4f}" for r in per_seed)
+                     + f" | {row['t_rel_m']:.4f} | {row['r_rel_deg']:.4f} |")
+    (folder / "compare.md").write_text("\n".join(lines) + "\n")
+    if verbose:
+        print("\n" + "\n".join(lines) + f"\n\n(written to {folder / 'compare.md'})")
+    return {"dir": folder, "results": results, "summary": summary, "best": best}
 
 
 def _rank() -> int:

@@ -306,6 +306,48 @@ def write_report(cfg, out: Path, tables: dict, minutes: float, device: str) -> P
     return path
 
 
+README = PROJECT_ROOT / "README.md"
+README_BLOCK = ("<!-- results: written by `python -m pco reproduce --publish` -->",
+                "<!-- results: end -->")
+
+
+def readme_results(folder: Path) -> str:
+    """The README's results block: the published report's Table I, test and validation."""
+    tables = Path(folder) / "tables"
+    parts = [README_BLOCK[0], "",
+             f"From [`{_relative(Path(folder) / 'REPORT.md')}`]"
+             f"({_relative(Path(folder) / 'REPORT.md')}), the last quick reproduction. "
+             "Validation tails (what every choice was made on):", "",
+             (tables / "table_i_validation.md").read_text().strip(), "",
+             "Test drives (reported as they came, never used to decide):", "",
+             (tables / "table_i.md").read_text().strip(), "", README_BLOCK[1]]
+    return "\n".join(parts)
+
+
+def publish(out: Path, folder: Path, readme: Path = README) -> Path:
+    """Copy a results folder's report, tables, figures and config into ``folder`` (no
+    weights, no HTML) and rewrite the README's results block from it."""
+    import shutil
+
+    folder = Path(folder)
+    tmp = folder.with_name(f".{folder.name}.tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    for name in ("REPORT.md", "config.yaml"):
+        shutil.copy2(out / name, tmp / name)
+    for sub in ("tables", "figures"):
+        shutil.copytree(out / sub, tmp / sub)
+    shutil.rmtree(folder, ignore_errors=True)
+    os.replace(tmp, folder)
+    text = readme.read_text()
+    start, end = text.find(README_BLOCK[0]), text.find(README_BLOCK[1])
+    if start < 0 or end < start:
+        raise NotebookError(f"{readme}: no results block ({README_BLOCK[0]} ... "
+                            f"{README_BLOCK[1]}) to rewrite")
+    _atomic_text(readme, text[:start] + readme_results(folder) + text[end + len(README_BLOCK[1]):])
+    return folder
+
+
 def _link_latest(out: Path) -> None:
     link = out.parent / "latest"
     tmp = out.parent / f".latest.tmp{os.getpid()}"
@@ -316,7 +358,7 @@ def _link_latest(out: Path) -> None:
 
 def reproduce(profile: str | None = None, kitti_root: str | None = None, fresh: bool = False,
               notebooks: bool = True, results_dir: Path | None = None, dry_run: bool = False,
-              yes: bool = False) -> Path | None:
+              yes: bool = False, publish_to: Path | None = None) -> Path | None:
     """Data -> caches -> every training -> evaluation -> tables, figures, notebooks, REPORT.md.
 
     First the plan (``pco.plan``): trainings, time, disk and device, before anything is
@@ -424,6 +466,9 @@ def reproduce(profile: str | None = None, kitti_root: str | None = None, fresh: 
         report = write_report(cfg, out, tables, step.elapsed() / 60, device_name)
         _link_latest(out)
     print(f"\nresults: {out} (also {results_root / 'latest'})\nreport:  {report}", flush=True)
+    if publish_to:
+        print(f"published: {publish(out, Path(publish_to))} and the README's results block",
+              flush=True)
     for name in ("table_i",):
         print(f"\n{tables[name].to_markdown(floatfmt='.4f')}")
     return out
@@ -443,12 +488,16 @@ def cli(argv: list[str] | None = None) -> int:
                         help="print the plan (trainings, time, disk, device) and stop")
     parser.add_argument("--yes", action="store_true",
                         help="do not ask before a run over an hour or 5 GB")
+    parser.add_argument("--publish", metavar="DIR", default=None,
+                        help="also copy the report, tables and figures to DIR (e.g. "
+                             "docs/results/quick) and rewrite the README's results block")
     args = parser.parse_args(argv)
     from pco.plan import PlanError
 
     try:
         reproduce(args.profile, args.kitti_root, args.fresh, notebooks=not args.no_notebooks,
-                  results_dir=args.results_dir, dry_run=args.dry_run, yes=args.yes)
+                  results_dir=args.results_dir, dry_run=args.dry_run, yes=args.yes,
+                  publish_to=args.publish)
     except PlanError as exc:
         print(f"pco reproduce: {exc}", file=sys.stderr)
         return 2

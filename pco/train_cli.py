@@ -3,6 +3,7 @@
     python -m pco train --model deeppco --profile quick
     python -m pco train --resume latest --epochs 30          # continue, or train on further
     python -m pco train --model deeppco --cv 8 --grid lr=1e-4,5e-4
+    python -m pco train --model two_stream --grid reverse_aug=true,false --seeds 0 1
     torchrun --nproc_per_node 4 -m pco train --model deeppco --profile paper
 
 The dataset and its encoded cache are made first when missing (``pco.training_data``),
@@ -38,7 +39,10 @@ def _parser():
                    "'latest' or 'latest-<model>': continue after its last finished epoch")
     p.add_argument("--cv", type=int, metavar="K", help="K-fold cross-validation instead")
     p.add_argument("--grid", nargs="+", default=[], metavar="NAME=V1,V2",
-                   help="with --cv: settings to compare, e.g. lr=1e-4,5e-4")
+                   help="settings to compare, e.g. lr=1e-4,5e-4: on the validation tails "
+                        "(one run per seed), or with --cv by k-fold cross-validation")
+    p.add_argument("--seeds", nargs="+", type=int, metavar="S",
+                   help="with --grid (no --cv): the seeds of each setting (default: --seed)")
     p.add_argument("--window", type=int, help="DeepVO: pairs per training sub-sequence")
     p.add_argument("--max-steps", type=int, help="optimizer steps per epoch at most (smoke runs)")
     p.add_argument("--runs-dir", help="where run folders go (default: <project>/runs)")
@@ -67,7 +71,7 @@ def _overrides(args) -> dict:
 def main(argv: list[str] | None = None) -> int:
     """``python -m pco train ...``: one run, a resumed run, or k-fold cross-validation."""
     from pco.config import ConfigError, load_config
-    from pco.crossval import cross_validate, parse_grid
+    from pco.crossval import compare_on_validation, cross_validate, parse_grid
     from pco.models import ModelError
     from pco.splits import SplitError
 
@@ -91,6 +95,12 @@ def main(argv: list[str] | None = None) -> int:
             if result["dir"] is not None:
                 print(f"best setting: {json.dumps(result['best']['setting'])}  "
                       f"(cv results: {result['dir'] / 'cv.jsonl'})")
+            return 0
+        elif args.grid:
+            cfg = load_config(args.profile, overrides)
+            compare_on_validation(cfg, args.model, parse_grid(args.grid),
+                                  args.seeds or [cfg.train.seed], runs_dir=args.runs_dir,
+                                  **common)
             return 0
         else:
             cfg = load_config(args.profile, overrides)

@@ -44,7 +44,8 @@ def test_every_model_forward_backward_at_each_profile_size(name, profile, shape)
     assert heads.shape == (model.n_heads, 2, *steps, 6)
     assert model.n_heads == (2 if name.startswith("deeppco") else 1)
     assert model.combine(heads).shape == (2, *steps, 6)
-    M.pose_loss(heads, torch.zeros(2, *steps, 6)).backward()
+    # a non-zero target: the batch-norm baselines' output layer starts at zero (zero_output)
+    M.pose_loss(heads, torch.ones(2, *steps, 6)).backward()
     grads = [p.grad for p in model.parameters()]
     assert all(g is not None and torch.isfinite(g).all() for g in grads)
     assert sum(float(g.abs().sum()) for g in grads) > 0

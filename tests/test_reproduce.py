@@ -123,10 +123,11 @@ def test_training_samples_from_frame_counts_equal_the_training_set(tiny_root, mo
     from pco.config import for_model, load_config
     from pco.plan import training_samples
     from pco.splits import tail_split
-    from pco.training_data import make_datasets, sample_counts, window_for
+    from pco.training_data import make_datasets, prepare_data, sample_counts, window_for
 
     cfg = load_config("tiny", {"recipes": {model: recipe}} if recipe else None)
     mcfg = for_model(cfg, model)
+    prepare_data(mcfg, model, mcfg.data.train)
     t, window = mcfg.train, window_for(model, mcfg)
     split = tail_split(sample_counts(mcfg, model, mcfg.data.train, window), t.val_fraction)
     train_ds, _ = make_datasets(mcfg, model, split, window, t.reverse_aug, t.mirror_aug)

@@ -88,30 +88,57 @@ def test_mixed_precision_per_device():
         (torch.bfloat16 if BF16 else None)
 
 
-@pytest.mark.parametrize("name", names())
-def test_every_model_in_the_trainers_precision_matches_float32(name):
-    """Each model's heads under the autocast the trainer picks on this CPU are within 2% (relative
-    RMS) of float32, batch norm in training mode: what caught PointGrid (NaN from oneDNN's bf16
-    Conv3d) and PointNet (36% off) in bfloat16."""
+def _autocast_models() -> list[str]:
+    """The models the trainer runs under bfloat16 autocast on this CPU (none without bf16)."""
+    from pco.config import load_config
+    from pco.models import build, input_shape
+    from pco.train import mixed_precision
+
+    enc = load_config("tiny").encoding
+    return [n for n in names()
+            if mixed_precision(torch.device("cpu"), build(n, input_shape(n, enc))) is not None]
+
+
+@pytest.mark.skipif(not BF16, reason="this CPU has no native bfloat16 (AMX / AVX512-BF16)")
+@pytest.mark.parametrize("name", _autocast_models() if BF16 else [])
+def test_every_autocast_model_matches_float32(name):
+    """Each model the trainer runs in bfloat16 gives heads within 2% (relative RMS) of
+    float32. (The batch-norm and 3-D-conv models train in float32, test_mixed_precision_per_device:
+    in bf16 oneDNN's Conv3d gave NaN for PointGrid and PointNet was 36% off.)"""
     from pco.config import load_config
     from pco.models import build, input_shape
     from pco.train import mixed_precision
 
     enc = load_config("tiny").encoding
     torch.manual_seed(0)
-    model = build(name, input_shape(name, enc)).train()  # batch norm on the batch, as in training
-    for m in model.modules():
-        if isinstance(m, (torch.nn.Dropout, torch.nn.LSTM)):
-            m.eval()  # no dropout: the same function twice
+    model = build(name, input_shape(name, enc), width=0.25).eval()  # no dropout: one function
     amp = mixed_precision(torch.device("cpu"), model)
+    assert amp == torch.bfloat16
     x = torch.rand(4, *input_shape(name, enc))
     with torch.no_grad():
         ref = model(x, heads=True)
-        with torch.autocast("cpu", dtype=amp or torch.float32, enabled=amp is not None):
+        with torch.autocast("cpu", dtype=amp):
             out = model(x, heads=True).float()
     rel = ((out - ref).norm() / ref.norm()).item()
-    print(f"{name}: {amp or 'float32'} vs float32, relative RMS difference {rel:.4f}")
-    assert torch.isfinite(out).all() and rel < 0.02
+    print(f"{name}: bfloat16 vs float32, relative RMS difference {rel:.4f}")
+    assert torch.isfinite(out).all() and 0.0 < rel < 0.02
+
+
+@pytest.mark.parametrize("name", ["pointnet", "pointgrid", "resnet18"])
+def test_batch_norm_baselines_start_at_the_zero_motion(name):
+    """Their output layer starts at zero (pco.models.base.zero_output): the first prediction
+    is the zero motion, not the ~30 deg rotations of a default-initialised layer."""
+    from pco.config import load_config
+    from pco.models import build, input_shape
+
+    shape = input_shape(name, load_config("tiny").encoding)
+    model = build(name, shape, width=0.25).train()
+    x = torch.rand(4, *shape)
+    assert torch.equal(model(x), torch.zeros(4, 6))
+    loss = pose_loss(model(x, heads=True), torch.ones(4, 6), k=100.0)
+    loss.backward()  # and it learns: the output layer gets a gradient at once
+    last = [m for m in model.modules() if isinstance(m, torch.nn.Linear)][-1]
+    assert last.weight.grad.abs().sum() > 0 and last.bias.grad.abs().sum() > 0
 
 
 @pytest.mark.skipif(not BF16, reason="this CPU has no native bfloat16 (AMX / AVX512-BF16)")
@@ -119,7 +146,9 @@ def test_bf16_training_records_its_precision_and_learns(data, tmp_path):
     """train.amp on a bf16 CPU: run.json says bfloat16, the loss falls as in float32."""
     losses = {}
     for amp in (True, False):
-        cfg = _cfg(**{"train.epochs": 3, "train.lr": 5e-4, "train.amp": amp})
+        # no reverse augmentation: Two-stream's recipe (with it, the mean target is zero)
+        cfg = _cfg(**{"train.epochs": 3, "train.lr": 5e-4, "train.amp": amp,
+                      "train.reverse_aug": False})
         run = fit(cfg, FAST, run_dir=tmp_path / str(amp), progress=False, verbose=False)
         meta = json.loads((run.dir / "run.json").read_text())
         assert meta["amp"] == ("bfloat16" if amp else None)
@@ -278,13 +307,20 @@ def test_ddp_two_processes_gloo_match_one_process(data, tmp_path):
     torch.manual_seed(cfg.train.seed)
     from pco.models import build
 
-    init = build(FAST, single.input_shape, dropout=0.0).state_dict()
-    assert _states_equal(ddp, init) > 10 * 1e-6  # the step moved the weights ...
-    # ... as one process on the global batch: Adam's first step is +-lr per weight, so only
-    # weights whose gradient sits at rounding level (summed in another order) may differ
+    from pco.train import build_options
+
+    init = build(FAST, single.input_shape, **{**build_options(FAST, cfg), "dropout": 0.0}
+                 ).state_dict()
+    moved = torch.cat([(ddp[k].double() - init[k].double()).abs().flatten() for k in ddp])
+    # the step moved the weights: Adam's first step is about +-lr for every weight with a gradient
+    assert (moved > 0.5 * cfg.train.lr).double().mean().item() > 0.5
+    # ... as one process on the global batch: only weights whose gradient sits at rounding
+    # level (summed in another order) may differ
     diff = torch.cat([(ddp[k].double() - one[k].double()).abs().flatten() for k in ddp])
     assert (diff > 1e-6).double().mean().item() < 1e-3, (diff > 1e-6).double().mean().item()
-    assert diff.max().item() <= 2 * cfg.train.lr
+    # the validation loss is the exact mean over both ranks' shares, not rank 0's share alone
+    val_ddp = read_metrics(ddp_dir)[0]["val_loss"]
+    assert val_ddp == pytest.approx(single.history[0]["val_loss"], rel=1e-4)
 
 
 def test_kfold_partitions_sequences_and_blocks():

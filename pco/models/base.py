@@ -54,6 +54,20 @@ def scaled(channels: int, width: float) -> int:
     return max(1, int(round(channels * width)))
 
 
+def zero_output(layer: nn.Linear) -> nn.Linear:
+    """The last layer of a batch-norm baseline (PointNet, PointGrid) starts at zero.
+
+    Its default initialisation gives outputs of ~0.5 after the normalized features, i.e.
+    rotations of ~30 deg; Eq. (6)'s k = 100 turns those into a loss a hundred times the
+    translation's, and the first epochs went to shrinking them (PointNet on the quick
+    validation tails: r_rel 7.9 deg after one epoch, the mean-motion predictor's 0.47).
+    From zero, the first prediction is the zero motion.
+    """
+    nn.init.zeros_(layer.weight)
+    nn.init.zeros_(layer.bias)
+    return layer
+
+
 def _per_axis(value, n: int) -> tuple[int, ...]:
     return tuple(value) if isinstance(value, (tuple, list)) else (value,) * n
 

@@ -8,7 +8,8 @@ and ReLU that halves the grid, then fully connected layers; here it regresses
 the 6-DoF pose. Choices that are ours (the paper names only the method):
 four conv3d layers 2C-32-64-128-256 (3x3x3, the last three stride 2, instead
 of pooling, which keeps it one layer type), FC 512 with dropout 0.5, FC 6.
-``width`` scales the conv channels and the FC layer. The flatten size follows
+``width`` scales the conv channels and the FC layer; the output layer starts at zero
+(``zero_output``). The flatten size follows
 from the grid (256 x 8 x 8 x 2 = 32,768 at
 64x64x16, 1,024 at the tiny 16x16x4).
 """
@@ -18,7 +19,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from pco.models.base import ModelError, PoseModel, conv_output_size, scaled
+from pco.models.base import ModelError, PoseModel, conv_output_size, scaled, zero_output
 
 CONV3D = ((32, 1), (64, 2), (128, 2), (256, 2))  # (channels, stride), 3x3x3 kernels
 
@@ -43,7 +44,7 @@ class PointGrid(PoseModel):
         flat = c_in * spatial[0] * spatial[1] * spatial[2]
         fc = scaled(512, width)
         self.head = nn.Sequential(nn.Flatten(), nn.Linear(flat, fc), nn.ReLU(inplace=True),
-                                  nn.Dropout(dropout), nn.Linear(fc, 6))
+                                  nn.Dropout(dropout), zero_output(nn.Linear(fc, 6)))
 
     def head_outputs(self, x: torch.Tensor) -> torch.Tensor:
         return self.head(self.convs(x)).unsqueeze(0)

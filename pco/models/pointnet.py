@@ -6,7 +6,8 @@ a shared per-point MLP 3-64-64-64-128-1024 (1x1 convs, each with batch norm
 and ReLU, as PointNet has it; the feature T-Net is dropped too, since it is
 the same kind of alignment), a max pool over the points of each scan, and
 FC 512-256 (BN, ReLU, dropout 0.3 = PointNet's keep ratio 0.7) to the output.
-The two scans go through the same MLP (shared weights: a point is a point in
+The output layer starts at zero (``zero_output``), so training starts from the zero
+motion. The two scans go through the same MLP (shared weights: a point is a point in
 either scan) and their 1024-d global features are concatenated, so the head
 sees 2048 numbers and regresses the 6-DoF pose instead of class scores.
 ``width`` scales every feature width (the MLP after its 3 inputs and the FC layers); the
@@ -18,7 +19,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from pco.models.base import ModelError, PoseModel, scaled
+from pco.models.base import ModelError, PoseModel, scaled, zero_output
 
 MLP = (3, 64, 64, 64, 128, 1024)  # PointNet's shared MLP widths
 
@@ -43,7 +44,7 @@ class PointNet(PoseModel):
         self.features = widths[-1]  # per scan, after the max pool
         fc1, fc2 = scaled(512, width), scaled(256, width)
         self.head = nn.Sequential(*_fc_bn(2 * self.features, fc1), *_fc_bn(fc1, fc2),
-                                  nn.Dropout(dropout), nn.Linear(fc2, 6))
+                                  nn.Dropout(dropout), zero_output(nn.Linear(fc2, 6)))
 
     def check_input(self, x: torch.Tensor) -> None:
         if x.dim() != 4 or x.shape[1] != 2 or x.shape[3] != 3:

@@ -8,7 +8,8 @@ global average pool, one FC) with two changes that the task needs: the stem
 takes 2 channels (the stacked pair) and the FC outputs the 6-DoF pose
 instead of 1000 classes. ``width`` scales the base width 64 (and so every stage:
 64-128-256-512 at width 1). The initialisation follows torchvision's (Kaiming
-normal convs, BN weight 1 and bias 0). Global average pooling makes it accept
+normal convs, BN weight 1 and bias 0), except that the 6-DoF output layer starts at zero
+(``zero_output``, as for the other batch-norm baselines). Global average pooling makes it accept
 any H x W, so unlike the other models its size does not grow with the input.
 """
 
@@ -17,7 +18,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from pco.models.base import PoseModel, scaled
+from pco.models.base import PoseModel, scaled, zero_output
 from pco.models.deeppco import _check_pair_shape
 
 
@@ -59,7 +60,7 @@ class ResNet18(PoseModel):
             c_in = c_out
         self.layer1, self.layer2, self.layer3, self.layer4 = stages
         self.avgpool = nn.AdaptiveAvgPool2d(1)
-        self.fc = nn.Linear(c_in, outputs)
+        self.fc = zero_output(nn.Linear(c_in, outputs))
         for m in self.modules():
             if isinstance(m, nn.Conv2d):
                 nn.init.kaiming_normal_(m.weight, mode="fan_out", nonlinearity="relu")

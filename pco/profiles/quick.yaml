@@ -16,10 +16,10 @@ encoding:
 model:
   width: 0.25                       # every channel count / 4: FlowNetS 32.3 M -> 6.6 M weights
 train:
-  epochs: 8
+  epochs: 8                         # what fits the 30-minute budget (make dry-run)
   batch_size: 32                    # more samples/s on a CPU than the paper's 8
-  lr: 0.0003
-  lr_step: 5
+  lr: 0.0003                        # 4x the paper's batch, 3x its rate (5e-4 diverged width-1 FlowNetS)
+  lr_step: 5                        # halved once, for the last 3 epochs
   num_workers: 0
   seeds: [0, 1, 2]                  # Table II's spread from three runs; paper: five
   # the suite's additions to Section V-B (pco.train):
@@ -28,6 +28,19 @@ train:
   mirror_aug: true
   val_fraction: 0.1
   standardize: true
+# per-model recipes, each chosen on the validation tails (README, "The training recipe")
 recipes:
   two_stream:
+    reverse_aug: false              # with it: the zero prediction (val t_rel 0.66 m)
+  resnet18:
+    reverse_aug: false              # val t_rel 0.107 m without, 0.122 with, on half the samples
+  deepvo:
+    reverse_aug: false              # val t_rel 0.167 m without, 0.208 with
+  pointnet:                         # float32 (batch norm) at a quarter of DeepPCO's samples/s:
+    reverse_aug: false              # one copy of each pair instead of four
+    mirror_aug: false
+    lr: 0.001                       # val r_rel 1.05 deg after 8 epochs, 3e-4: 2.94 (both
+                                    # before the output layer started at zero)
+  pointgrid:                        # float32 (3-D convs), as PointNet
     reverse_aug: false
+    mirror_aug: false
