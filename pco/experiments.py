@@ -29,6 +29,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -127,7 +128,30 @@ def trained_run(cfg: Config, model_name: str, seed: int | None = None, fresh: bo
             if verbose:
                 print(f"{model_name} (seed {cfg.train.seed}): resuming {run}")
             return fit(cfg, model_name, run_dir=run, resume=True, verbose=verbose).dir
+        for stale in stale_runs(cfg, model_name):  # killed before its first checkpoint
+            if verbose:
+                print(f"{model_name} (seed {cfg.train.seed}): replacing {stale}, which was "
+                      "stopped before its first epoch ended")
+            shutil.rmtree(stale)
         return fit(cfg, model_name, verbose=verbose).dir
+
+
+def stale_runs(cfg: Config, model_name: str) -> list[Path]:
+    """Run folders of ``model_name`` on exactly ``cfg`` with no checkpoint: a training
+    stopped in its first epoch. Nothing in them can be resumed; the next run replaces them."""
+    want = yaml.safe_load(yaml.safe_dump(cfg.to_dict()))
+    out = []
+    for run in sorted(cfg.runs_dir.glob(f"*-{model_name}")) if cfg.runs_dir.is_dir() else []:
+        if run.is_symlink() or not run.is_dir() or (run / "checkpoint.pt").exists():
+            continue
+        try:
+            meta = json.loads((run / "run.json").read_text())
+            same = yaml.safe_load((run / "config.yaml").read_text()) == want
+        except (OSError, ValueError, yaml.YAMLError):
+            continue  # not a run folder of ours: left alone
+        if meta.get("model") == model_name and same:
+            out.append(run)
+    return out
 
 
 @contextlib.contextmanager
@@ -285,6 +309,12 @@ def evaluate_validation(cfg: Config, model_name: str, run_dir: Path) -> dict:
     return metrics
 
 
+def training_targets(cfg: Config) -> np.ndarray:
+    """(M, 6) relative poses of the training pairs (the drives less their validation tails):
+    what the networks fit, and whose mean the mean-motion predictor outputs."""
+    return _pieces_targets(cfg, pair_split(cfg).train)
+
+
 def mean_motion_validation(cfg: Config) -> dict:
     """The mean-motion predictor on the validation tails (its mean from the training pairs)."""
     from pco.evaluate import mean_motion_prediction, relative_rmse
@@ -300,7 +330,7 @@ def mean_motion_results(cfg: Config, sequences=None) -> dict:
     the drives without their validation tails, what the networks fit), evaluated."""
     from pco.evaluate import evaluate_predictions, mean_motion_prediction
 
-    train = _pieces_targets(cfg, pair_split(cfg).train)
+    train = training_targets(cfg)
     results = {}
     for seq in sequences or cfg.data.test:
         kitti = KittiOdometry(cfg.data_root, seq)

@@ -172,6 +172,8 @@ def write_tables(cfg, out: Path, results: dict, table2: dict, icp: dict, mean_mo
     }
     if validation:
         tables["table_i_validation"] = validation_table(validation, seeds_label)
+    tables["test_drive_halves"] = halves_table(cfg, results["deeppco"])
+    tables["drives"] = drives_table(cfg)
     for seeds_model in ("translation_subnet", "flownet_subnet"):
         runs = {f"seed {s}": r for s, r in zip(cfg.train.seeds, table2[seeds_model])}
         tables[f"table_ii_runs_{seeds_model}"] = metrics_table(runs)
@@ -206,6 +208,57 @@ def validation_table(validation: dict, seeds_label: str):
                               "t_rel vs mean motion (%)": 100.0 * (r["t_rel_m"] / floor - 1.0)}
                        for name, r in rows.items()}).T
     df.index.name = "model"
+    return df
+
+
+def halves_table(cfg, result: dict):
+    """DeepPCO (first seed) on each half of each test drive: t_rel, the bias of its forward
+    motion and the true forward motion (m per frame), and the panorama coverage there."""
+    import numpy as np
+    import pandas as pd
+
+    from pco.data.kitti import KittiOdometry
+    from pco.dataset import open_cache
+    from pco.geometry import relative_poses, to_6dof
+
+    rows = {}
+    for seq in cfg.data.test:
+        truth = to_6dof(relative_poses(KittiOdometry(cfg.data_root, seq).poses))
+        pred = to_6dof(relative_poses(result[seq]["poses"]))
+        filled = (np.asarray(open_cache(cfg, seq, "panoramic")[0]) > 0).mean(axis=(1, 2))
+        n = len(truth) // 2
+        for half, part in (("first half", slice(0, n)), ("second half", slice(n, None))):
+            err = pred[part, :3] - truth[part, :3]
+            rows[f"{seq}: {half}"] = {
+                "t_rel (m)": float(np.sqrt(np.mean(err ** 2))),
+                "forward bias (m)": float(err[:, 0].mean()),
+                "forward motion (m/frame)": float(truth[part, 0].mean()),
+                "pixels with a return (%)": 100.0 * float(filled[part].mean())}
+    df = pd.DataFrame(rows).T
+    df.index.name = "DeepPCO on"
+    return df
+
+
+def drives_table(cfg):
+    """Every drive's forward motion (m per frame) and panorama coverage: what the test drives
+    share with the training drives and what they do not."""
+    import numpy as np
+    import pandas as pd
+
+    from pco.data.kitti import KittiOdometry
+    from pco.dataset import open_cache
+    from pco.geometry import relative_poses, to_6dof
+
+    rows = {}
+    for seq in cfg.data.sequences:
+        motion = to_6dof(relative_poses(KittiOdometry(cfg.data_root, seq).poses))[:, 0]
+        filled = (np.asarray(open_cache(cfg, seq, "panoramic")[0]) > 0).mean(axis=(1, 2))
+        rows[seq] = {"split": "test" if seq in cfg.data.test else "train",
+                     "forward motion (m/frame)": float(motion.mean()),
+                     "min pixels with a return (%)": 100.0 * float(filled.min()),
+                     "mean pixels with a return (%)": 100.0 * float(filled.mean())}
+    df = pd.DataFrame(rows).T
+    df.index.name = "sequence"
     return df
 
 
@@ -440,7 +493,7 @@ def reproduce(profile: str | None = None, kitti_root: str | None = None, fresh: 
         results = {m: evaluated[m, cfg.train.seed] for m in ex.TABLE_I_MODELS}
         table2 = {m: [evaluated[m, s] for s in cfg.train.seeds]
                   for m in (*ex.TABLE_II_MODELS, "deeppco")}
-        table2.update({m: [evaluated[m, cfg.train.seed]] for m in ex.TABLE_III_MODELS})
+        table2["deeppco_single_branch"] = [evaluated["deeppco_single_branch", cfg.train.seed]]
         icp = ex.icp_results(cfg, progress=True)
         mean_motion = ex.mean_motion_results(cfg)
         validation = None

@@ -36,3 +36,14 @@ def shared_kitti() -> Path:
     if not (SHARED_KITTI / "poses").is_dir():
         pytest.skip(f"real KITTI ground truth not found at {SHARED_KITTI}")
     return SHARED_KITTI
+
+
+def pytest_terminal_summary(terminalreporter):
+    """Say plainly which tests did not run because ../shared/kitti (real ground truth) is absent."""
+    skipped = terminalreporter.stats.get("skipped", [])
+    kitti = [r for r in skipped if "real KITTI ground truth not found" in str(r.longrepr)]
+    if kitti:
+        terminalreporter.write_sep("-", "pco: tests that need the real KITTI ground truth")
+        terminalreporter.write_line(
+            f"{len(kitti)} tests skipped: {SHARED_KITTI} is not there (the real KITTI poses "
+            "and calibration beside the checkout); the synthetic-data tests all ran.")

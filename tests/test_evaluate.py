@@ -229,6 +229,40 @@ def test_evaluate_predictions_perfect_and_mean_motion():
         ev.evaluate_predictions(gt, truth[:-1])
 
 
+def test_table_i_scores_the_predictions_themselves_not_the_integrated_poses():
+    """A prediction pitched past 90 deg is the same rotation as another Euler triple: Table I
+    scores what the network output (wrapped per angle), which re-deriving the relative poses
+    from the integrated trajectory would change."""
+    gt = circle(40)
+    truth = to_6dof(relative_poses(gt))
+    pred = truth.copy()
+    pred[5, 4] = 2.0  # pitch 2 rad: to_6dof(from_6dof(.)) gives (roll + pi, pi - 2, yaw + pi)
+    out = ev.evaluate_predictions(gt, pred, lengths=(20.0,))
+    direct = ev.relative_rmse(truth, pred)
+    rederived = ev.relative_rmse(truth, to_6dof(relative_poses(out["poses"])))
+    assert out["r_rel_deg"] == direct["r_rel_deg"] and out["t_rel_m"] == direct["t_rel_m"]
+    assert abs(rederived["r_rel_deg"] - direct["r_rel_deg"]) > 1.0  # degrees apart
+
+
+def test_kitti_metric_in_the_camera_frame_sees_a_rotation_error_through_the_lever_arm():
+    """With Tr, the metric runs in camera 0 (the benchmark's frame): on a drive with a yaw
+    drift the camera frame's 0.27 m lever arm changes t_err, unlike a pure scale error."""
+    from pco.data.kitti import velodyne_to_camera
+    from pco.data.synthetic import make_calib
+
+    Tr = make_calib(0)["Tr"]
+    gt = circle(200)
+    pred = to_6dof(relative_poses(gt))
+    pred[:, 5] += np.radians(0.3)  # 0.3 deg of extra yaw every frame
+    out = ev.evaluate_predictions(gt, pred, Tr=Tr, lengths=(20.0, 40.0))
+    est = out["poses"]
+    camera = ev.kitti_metrics(velodyne_to_camera(gt, Tr), velodyne_to_camera(est, Tr),
+                              (20.0, 40.0))
+    velodyne = ev.kitti_metrics(gt, est, (20.0, 40.0))
+    assert out["kitti_frame"] == "camera" and out["t_err_pct"] == camera["t_err_pct"]
+    assert abs(camera["t_err_pct"] - velodyne["t_err_pct"]) > 1e-3 * velodyne["t_err_pct"]
+
+
 def test_evaluate_in_the_camera_frame_and_kitti_file_round_trip(tmp_path, shared_kitti):
     Tr = read_calib(shared_kitti / "calib" / "04.txt")["Tr"]
     gt_cam = read_poses(shared_kitti / "poses" / "04.txt")

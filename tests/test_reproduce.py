@@ -13,7 +13,7 @@ from pco.config import PROJECT_ROOT
 
 TABLES = ["table_i", "table_i_paper", "table_ii", "table_ii_paper", "table_iii", "table_iii_paper",
           "kitti_metric", "kitti_metric_paper", "table_ii_runs_translation_subnet",
-          "table_ii_runs_flownet_subnet"]
+          "table_ii_runs_flownet_subnet", "table_i_validation", "test_drive_halves", "drives"]
 NOTEBOOKS = [f"{p.stem}" for p in sorted((PROJECT_ROOT / "notebooks").glob("0[1-6]-*.ipynb"))]
 
 
@@ -163,3 +163,79 @@ def test_figures_notebooks_report(results):
     report = (folder / "REPORT.md").read_text()
     assert "Table I" in report and "KISS-ICP" in report and "nan" not in report.lower()
     assert (folder / "config.yaml").is_file()
+
+
+def _tiny_in(home, monkeypatch):
+    from pco.config import load_config
+
+    monkeypatch.setenv("PCO_HOME", str(home))  # the reproduction's own runs and data
+    return load_config("tiny")
+
+
+def test_table_i_rows_come_from_their_own_runs(results, home, monkeypatch):
+    """Each Table I row is its model's run; DeepPCO's row equals predicting with its weights."""
+    from pco import experiments as ex
+    from pco.config import for_model
+    from pco.data.kitti import KittiOdometry
+    from pco.evaluate import relative_rmse
+    from pco.geometry import relative_poses, to_6dof
+    from pco.paper import DISPLAY
+    from pco.runs import load_model
+
+    folder, _ = results
+    cfg = _tiny_in(home, monkeypatch)
+    df = pd.read_csv(folder / "tables" / "table_i.csv", index_col=0)
+    for model in ex.TABLE_I_MODELS:
+        mcfg = for_model(cfg, model)
+        run, done = ex.find_run(mcfg, model)
+        assert done, model
+        for seq in cfg.data.test:
+            cached = ex.evaluate_run(mcfg, model, run)[seq]
+            assert df.loc[DISPLAY[model], f"{seq}: t_rel (m)"] == pytest.approx(cached["t_rel_m"])
+            assert df.loc[DISPLAY[model], f"{seq}: r_rel (deg)"] == pytest.approx(cached["r_rel_deg"])
+    run, _ = ex.find_run(for_model(cfg, "deeppco"), "deeppco")
+    for seq in cfg.data.test:  # no cache: the weights, the scans, Table I's formula
+        pred = ex.predict_sequence(load_model(run), cfg, "deeppco", seq)
+        truth = to_6dof(relative_poses(KittiOdometry(cfg.data_root, seq).poses))
+        assert df.loc["DeepPCO", f"{seq}: t_rel (m)"] == pytest.approx(
+            relative_rmse(truth, pred)["t_rel_m"], rel=1e-6)
+    rows = df.loc[[DISPLAY[m] for m in ex.TABLE_I_MODELS] + [DISPLAY["mean_motion"]]].to_numpy()
+    assert len({tuple(r) for r in rows.round(10)}) == len(rows), "two rows hold the same numbers"
+
+
+def test_table_ii_rows_are_the_deeppco_heads(results, home, monkeypatch):
+    from pco import experiments as ex
+    from pco.config import for_model
+    from pco.paper import DISPLAY
+
+    folder, _ = results
+    cfg = _tiny_in(home, monkeypatch)
+    df = pd.read_csv(folder / "tables" / "table_ii.csv", index_col=0)
+    for head in ex.TABLE_II_MODELS:
+        per_seed = []
+        for seed in cfg.train.seeds:
+            scfg = for_model(ex._with_seed(cfg, seed), "deeppco")
+            run, done = ex.find_run(scfg, "deeppco")
+            assert done, (head, seed)
+            per_seed.append(ex.evaluate_run(scfg, head, run))
+        for seq in cfg.data.test:
+            for metric, column in (("t_rel_m", "t_rel (m)"), ("r_rel_deg", "r_rel (deg)")):
+                mean = np.mean([r[seq][metric] for r in per_seed])
+                assert df.loc[DISPLAY[head], f"{seq}: {column}"] == pytest.approx(mean)
+
+
+def test_report_numbers_are_the_csv_numbers(results):
+    folder, _ = results
+    report = (folder / "REPORT.md").read_text()
+    for name in ("table_i", "table_i_validation", "kitti_metric", "table_ii", "table_iii"):
+        df = pd.read_csv(folder / "tables" / f"{name}.csv", index_col=0)
+        for value in df.select_dtypes("number").to_numpy().ravel():
+            assert f"{value:.4f}" in report, (name, value)
+
+
+def test_every_table_i_model_has_a_validation_row(results):
+    folder, _ = results
+    df = pd.read_csv(folder / "tables" / "table_i_validation.csv", index_col=0)
+    assert {"DeepPCO", "Two-stream", "ResNet18", "DeepVO", "PointNet", "PointGrid",
+            "Mean motion (training mean)"} <= set(df.index)
+    assert df.loc["Mean motion (training mean)", "t_rel vs mean motion (%)"] == 0.0

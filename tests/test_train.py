@@ -53,14 +53,17 @@ def _states_equal(a: dict, b: dict, atol: float = 0.0) -> float:
 
 
 def test_loss_falls_on_tiny(data, tmp_path):
-    cfg = _cfg(**{"train.epochs": 3, "train.lr": 5e-4})
+    # Two-stream's recipe (no reverse augmentation: with it the mean target is zero)
+    cfg = _cfg(**{"train.epochs": 3, "train.lr": 5e-4, "train.reverse_aug": False})
     torch.manual_seed(cfg.train.seed)
     run = fit(cfg, FAST, run_dir=tmp_path / "run", progress=False, verbose=False)
     train_ds, _ = make_datasets(cfg, FAST, run.split, 1, reverse_aug=False)
     from pco.models import build
+    from pco.train import build_options
 
     torch.manual_seed(cfg.train.seed)
-    untrained = build(FAST, run.input_shape, dropout=cfg.train.dropout)
+    untrained = build(FAST, run.input_shape, **build_options(FAST, cfg))
+    untrained.set_input_normalization(run.model.input_mean.item(), run.model.input_std.item())
     dev = torch.device("cpu")
     before = evaluate_loss(untrained, train_ds, k=cfg.train.k, device=dev)["val_loss"]
     after = evaluate_loss(run.model, train_ds, k=cfg.train.k, device=dev)["val_loss"]
@@ -68,8 +71,11 @@ def test_loss_falls_on_tiny(data, tmp_path):
     mean_motion = pose_loss(y.mean(0).expand_as(y), y, k=cfg.train.k).item()
     print(f"tiny {FAST}: training-set loss (Eq. 6) {before:.4f} -> {after:.4f} (mean-motion "
           f"predictor {mean_motion:.4f}); epoch losses {[round(v, 4) for v in run.train_losses]}")
-    assert after < before
-    assert run.train_losses[-1] < run.train_losses[0]
+    # it learned, not merely moved: the training-set loss and the epoch loss at least halve
+    # (tiny's one training drive runs at a nearly constant speed, so its mean motion is a
+    # floor no 3-epoch run reaches there)
+    assert after < 0.5 * before
+    assert run.train_losses[-1] < 0.5 * run.train_losses[0]
 
 
 BF16 = torch.backends.mkldnn.is_available() and torch.ops.mkldnn._is_mkldnn_bf16_supported()
@@ -232,6 +238,51 @@ def test_resume_equals_uninterrupted(data, tmp_path, monkeypatch):
     assert straight.history[-1]["lr"] == b["history"][-1]["lr"]
 
 
+def test_resume_restores_the_learning_rate_schedule(data, tmp_path, monkeypatch):
+    """The rate halves between epochs 2 and 3 (lr_step 2); killed after epoch 1, the resumed
+    run must halve it at the same epoch: only the scheduler's own state knows when."""
+    cfg = _cfg(**{"train.epochs": 3, "train.lr_step": 2})
+    straight = fit(cfg, FAST, run_dir=tmp_path / "a", progress=False, verbose=False,
+                   max_steps=2)
+    with monkeypatch.context() as m:
+        _killed_after_epoch(m, 1)
+        with pytest.raises(KeyboardInterrupt):
+            fit(cfg, FAST, run_dir=tmp_path / "b", progress=False, verbose=False, max_steps=2)
+    resumed = fit(cfg, FAST, run_dir=tmp_path / "b", resume=True, progress=False,
+                  verbose=False, max_steps=2)
+    lrs = [h["lr"] for h in resumed.history]
+    assert lrs == [h["lr"] for h in straight.history] == [cfg.train.lr, cfg.train.lr,
+                                                          cfg.train.lr * cfg.train.lr_gamma]
+    a = torch.load(tmp_path / "a" / "checkpoint.pt", weights_only=False)["model"]
+    b = torch.load(tmp_path / "b" / "checkpoint.pt", weights_only=False)["model"]
+    assert _states_equal(a, b) <= 1e-6
+
+
+def test_every_epoch_is_shuffled_anew_from_seed_and_epoch(data, tmp_path, monkeypatch):
+    """The sampler's order changes from epoch to epoch (set_epoch) and is exactly
+    DistributedSampler(seed).set_epoch(e)'s: a resumed run sees the orders it would have."""
+    import pco.train as train_module
+    from torch.utils.data import DistributedSampler
+
+    orders, real = [], train_module.train_one_epoch
+
+    def recording(model, loader, *args, **kwargs):
+        orders.append(list(loader.sampler))
+        return real(model, loader, *args, **kwargs)
+
+    monkeypatch.setattr(train_module, "train_one_epoch", recording)
+    cfg = _cfg(**{"train.epochs": 3})
+    run = fit(cfg, FAST, run_dir=tmp_path / "run", progress=False, verbose=False, max_steps=1)
+    assert len(orders) == 3 and orders[0] != orders[1] != orders[2]
+    train_ds, _ = make_datasets(cfg, FAST, run.split, 1, cfg.train.reverse_aug,
+                                cfg.train.mirror_aug)
+    for epoch, order in enumerate(orders):
+        sampler = DistributedSampler(train_ds, num_replicas=1, rank=0, shuffle=True,
+                                     seed=cfg.train.seed)
+        sampler.set_epoch(epoch)
+        assert order == list(sampler)
+
+
 def test_a_finished_run_trains_further_with_fresh_adam_moments(data, tmp_path, capsys):
     run = fit(_cfg(**{"train.epochs": 1}), FAST, runs_dir=tmp_path, progress=False,
               verbose=False)
@@ -239,6 +290,32 @@ def test_a_finished_run_trains_further_with_fresh_adam_moments(data, tmp_path, c
                 "--no-progress"]) == 0
     assert "without optimizer state; Adam restarts its moments" in capsys.readouterr().out
     assert [r["epoch"] for r in read_metrics(run.dir)] == [1, 2]
+
+
+def test_a_run_killed_in_its_first_epoch_is_replaced_not_left_beside(data, tmp_path,
+                                                                    monkeypatch):
+    from pco import experiments as ex
+    import pco.train as train_module
+
+    monkeypatch.setenv("PCO_HOME", str(tmp_path))  # runs/ and cache/ of its own
+    cfg = _cfg(**{"data.synthetic_root": str(data)})  # the tiny drives already there
+    real = train_module.train_one_epoch
+
+    def killed(*args, **kwargs):
+        raise KeyboardInterrupt  # in the first epoch: no checkpoint written yet
+
+    with monkeypatch.context() as m:
+        m.setattr(train_module, "train_one_epoch", killed)
+        with pytest.raises(KeyboardInterrupt):
+            ex.trained_run(cfg, FAST, verbose=False)
+    [stale] = ex.stale_runs(cfg, FAST)
+    assert not (stale / "checkpoint.pt").exists()
+    assert train_module.train_one_epoch is real
+    run = ex.trained_run(cfg, FAST, verbose=False)
+    assert ex.stale_runs(cfg, FAST) == [] and ex.find_run(cfg, FAST) == (run, True)
+    # one folder: the stale one was removed (the new one may reuse its name within a second)
+    assert [p.name for p in cfg.runs_dir.glob(f"*-{FAST}")
+            if p.is_dir() and not p.is_symlink()] == [run.name]
 
 
 def test_without_validation_the_last_epoch_is_kept(data, tmp_path):
