@@ -378,8 +378,8 @@ def readme_results(folder: Path) -> str:
 
 
 def publish(out: Path, folder: Path, readme: Path = README) -> Path:
-    """Copy a results folder's report, tables, figures and config into ``folder`` (no
-    weights, no HTML) and rewrite the README's results block from it."""
+    """Copy a results folder's report, tables, figures, executed notebooks and config into
+    ``folder`` (no weights, no HTML) and rewrite the README's results block from it."""
     import shutil
 
     folder = Path(folder)
@@ -390,6 +390,10 @@ def publish(out: Path, folder: Path, readme: Path = README) -> Path:
         shutil.copy2(out / name, tmp / name)
     for sub in ("tables", "figures"):
         shutil.copytree(out / sub, tmp / sub)
+    if (out / "notebooks").is_dir():  # the executed course, readable on the repository's page
+        (tmp / "notebooks").mkdir()
+        for nb in sorted((out / "notebooks").glob("*.ipynb")):
+            shutil.copy2(nb, tmp / "notebooks" / nb.name)
     shutil.rmtree(folder, ignore_errors=True)
     os.replace(tmp, folder)
     text = readme.read_text()
