@@ -335,7 +335,14 @@ def write_report(cfg, out: Path, tables: dict, minutes: float, device: str) -> P
     parts += [
         "## Table I: per-frame relative pose RMSE on the test sequences", "",
         "Ours (the mean-motion predictor always outputs the training pairs' mean relative pose):",
-        "", md(tables["table_i"]), "", "The paper's:", "", md(tables["table_i_paper"]),
+        "", md(tables["table_i"]), "", "The paper's:", "", md(tables["table_i_paper"]), "",
+        "### How the test drives differ from the training drives", "",
+        "DeepPCO (first seed) on each half of each test drive: its translation error, the mean "
+        "error of its forward motion (negative: it says the car moved less than it did), the "
+        "true forward motion and the share of panorama pixels holding a return:", "",
+        md(tables["test_drive_halves"]), "",
+        "Every drive's forward motion and coverage (a drive faster or emptier than the training "
+        "drives is one the networks never saw):", "", md(tables["drives"]),
         "", "## KITTI devkit metric: DeepPCO vs a conventional LiDAR odometry", "",
         f"Segments of {cfg.eval.segment_lengths} m. Ours (KISS-ICP in place of LOAM):", "",
         md(tables["kitti_metric"]), "", "The paper's (sequence 04):", "",

@@ -162,6 +162,9 @@ def test_figures_notebooks_report(results):
         assert (folder / "notebooks" / f"{nb}.html").stat().st_size > 0
     report = (folder / "REPORT.md").read_text()
     assert "Table I" in report and "KISS-ICP" in report and "nan" not in report.lower()
+    for section in ("Table I on the validation tails", "How the test drives differ",
+                    "What each model was trained with"):
+        assert section in report, section
     assert (folder / "config.yaml").is_file()
 
 
