@@ -1,0 +1,113 @@
+name: quick
+data:
+  sequences:
+  - '00'
+  - '01'
+  - '02'
+  - '03'
+  - '04'
+  - '05'
+  - '06'
+  - '07'
+  - 08
+  - 09
+  - '10'
+  train:
+  - '00'
+  - '01'
+  - '02'
+  - '03'
+  - '05'
+  - '06'
+  - '07'
+  - 08
+  - 09
+  test:
+  - '04'
+  - '10'
+  frames: 200
+  kitti_root: null
+  synthetic_root: null
+  seed: 0
+sensor:
+  beams: 64
+  fov_up: 2.0
+  fov_down: -24.9
+  azimuth_steps: 1024
+  max_range: 120.0
+  range_noise: 0.02
+  dropout: 0.05
+  rate_hz: 10.0
+  motion_distortion: false
+encoding:
+  height: 16
+  width: 512
+  fov_up: 2.0
+  fov_down: -24.9
+  max_range: 40.0
+  normalization: inverse
+  pointnet_points: 512
+  pointnet_sampling: random
+  grid_size:
+  - 32
+  - 32
+  - 8
+  grid_points: 4
+  grid_extent:
+  - -40.0
+  - 40.0
+  - -40.0
+  - 40.0
+  - -3.0
+  - 3.0
+model:
+  width: 0.25
+train:
+  epochs: 8
+  batch_size: 32
+  lr: 0.0003
+  lr_step: 5
+  lr_gamma: 0.5
+  betas:
+  - 0.9
+  - 0.999
+  k: 100.0
+  dropout: 0.2
+  reverse_aug: true
+  mirror_aug: true
+  val_fraction: 0.1
+  standardize: true
+  num_workers: 0
+  seed: 0
+  seeds:
+  - 0
+  - 1
+  - 2
+  flownet_weights: null
+  amp: true
+eval:
+  segment_lengths:
+  - 100.0
+  - 200.0
+  - 300.0
+  - 400.0
+  - 500.0
+  - 600.0
+  - 700.0
+  - 800.0
+  icp_voxel_size: 1.0
+  icp_max_range: 100.0
+recipes:
+  two_stream:
+    reverse_aug: false
+  resnet18:
+    reverse_aug: false
+  deepvo:
+    reverse_aug: false
+  pointnet:
+    reverse_aug: false
+    mirror_aug: false
+    lr: 0.001
+  pointgrid:
+    reverse_aug: false
+    mirror_aug: false
