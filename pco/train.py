@@ -174,7 +174,7 @@ def fit(cfg: Config, model_name: str, *, runs_dir: Path | str | None = None,
     stop_after: stop after this epoch, as an interruption would (a time-limited job): the
         checkpoint keeps everything a resume needs, optimizer state included.
     checkpoints: False writes only config and metrics (cross-validation folds).
-    progress: tqdm bars; None shows them only on a terminal.
+    progress: tqdm bars; None shows them on a terminal and in Jupyter.
     """
     cfg = for_model(cfg, model_name)  # the profile's recipe for this model, if it has one
     t = cfg.train
@@ -260,7 +260,8 @@ def fit(cfg: Config, model_name: str, *, runs_dir: Path | str | None = None,
     loader = DataLoader(train_ds, batch_size=t.batch_size // world, sampler=sampler,
                         num_workers=t.num_workers, pin_memory=dev.type == "cuda",
                         persistent_workers=t.num_workers > 0)
-    show = (sys.stderr.isatty() if progress is None else progress) and rank == 0
+    # bars on a terminal and in Jupyter (tqdm.auto draws a widget there), not in logs
+    show = (_interactive() if progress is None else progress) and rank == 0
     from tqdm.auto import tqdm
 
     for epoch in range(start_epoch, t.epochs):
@@ -315,6 +316,11 @@ def fit(cfg: Config, model_name: str, *, runs_dir: Path | str | None = None,
     return Run(dir=run_dir if rank == 0 else None, model_name=model_name, model=model,
                history=history, best_epoch=best_epoch, best_val=best_val,
                input_shape=input_shape, split=split, replica_max_diff=diff)
+
+
+def _interactive() -> bool:
+    """A terminal or a Jupyter kernel: where a progress bar is read, not logged."""
+    return sys.stderr.isatty() or "ipykernel" in sys.modules
 
 
 def mixed_precision(device: torch.device, model: nn.Module | None = None
