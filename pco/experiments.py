@@ -124,9 +124,10 @@ def trained_run(cfg: Config, model_name: str, seed: int | None = None, fresh: bo
             if verbose:
                 print(f"{model_name} (seed {cfg.train.seed}): reusing {run}")
             return run
+        if verbose:  # a notebook cell says what it trains and for how long, before it does
+            print(f"{model_name} (seed {cfg.train.seed}): {announce(cfg, model_name, run)}",
+                  flush=True)
         if run is not None:
-            if verbose:
-                print(f"{model_name} (seed {cfg.train.seed}): resuming {run}")
             return fit(cfg, model_name, run_dir=run, resume=True, verbose=verbose).dir
         for stale in stale_runs(cfg, model_name):  # killed before its first checkpoint
             if verbose:
@@ -134,6 +135,24 @@ def trained_run(cfg: Config, model_name: str, seed: int | None = None, fresh: bo
                       "stopped before its first epoch ended")
             shutil.rmtree(stale)
         return fit(cfg, model_name, verbose=verbose).dir
+
+
+def announce(cfg: Config, model_name: str, run: Path | None) -> str:
+    """What ``trained_run`` is about to do and its estimate here (``pco.plan``'s timing)."""
+    import torch
+
+    from pco.plan import time_model, training_samples
+
+    device = torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    rate, precision, _ = time_model(cfg, model_name, device)
+    done = len(read_metrics(run)) if run is not None else 0
+    epochs = cfg.train.epochs - done
+    samples = training_samples(cfg, model_name)
+    what = f"resuming {run} at epoch {done + 1}" if run is not None else "no finished run: training"
+    seconds = epochs * samples / rate
+    took = f"{seconds:.0f} s" if seconds < 90 else f"{seconds / 60:.1f} min"
+    return (f"{what}, {epochs} epochs x {samples} samples at ~{rate:.0f} samples/s "
+            f"({precision}) here: about {took}")
 
 
 def stale_runs(cfg: Config, model_name: str) -> list[Path]:
