@@ -86,10 +86,12 @@ def find_run(cfg: Config, model_name: str, runs_dir: Path | str | None = None
     return None, False
 
 
-def finished(cfg: Config, model_name: str, seed: int | None = None) -> bool:
-    """Whether a finished run of ``model_name`` on ``cfg`` (at ``seed``) is there to reuse."""
+def run_status(cfg: Config, model_name: str, seed: int | None = None
+               ) -> tuple[Path | None, bool]:
+    """The run ``trained_run`` would reuse or resume for ``model_name`` at ``seed`` (its
+    recipe applied; a sub-network's is its DeepPCO run), and whether it finished."""
     model_name = training_model(model_name)
-    return find_run(for_model(_with_seed(cfg, seed), model_name), model_name)[1]
+    return find_run(for_model(_with_seed(cfg, seed), model_name), model_name)
 
 
 def data_mtime(cfg: Config, sequences) -> float:
@@ -119,7 +121,7 @@ def trained_run(cfg: Config, model_name: str, seed: int | None = None, fresh: bo
     model_name = training_model(model_name)
     cfg = for_model(_with_seed(cfg, seed), model_name)  # the run's config.yaml holds the recipe
     with _training_lock(cfg.runs_dir, model_name, verbose):
-        run, done = (None, False) if fresh else find_run(cfg, model_name)
+        run, done = (None, False) if fresh else run_status(cfg, model_name)
         if run is not None and done:
             if verbose:
                 print(f"{model_name} (seed {cfg.train.seed}): reusing {run}")
@@ -294,10 +296,14 @@ def pair_split(cfg: Config):
     return tail_split(counts, cfg.train.val_fraction)
 
 
+def relative_targets(cfg: Config, sequence: str) -> np.ndarray:
+    """(N-1, 6) ground-truth relative poses of every consecutive pair of ``sequence``."""
+    return to_6dof(relative_poses(KittiOdometry(cfg.data_root, sequence).poses))
+
+
 def _pieces_targets(cfg: Config, pieces) -> np.ndarray:
     """(M, 6) ground-truth relative poses of the pairs [a, b) of each (sequence, a, b)."""
-    out = [to_6dof(relative_poses(KittiOdometry(cfg.data_root, seq).poses))[a:b]
-           for seq, a, b in pieces]
+    out = [relative_targets(cfg, seq)[a:b] for seq, a, b in pieces]
     return np.concatenate(out) if out else np.zeros((0, 6))
 
 
@@ -338,9 +344,8 @@ def mean_motion_validation(cfg: Config) -> dict:
     """The mean-motion predictor on the validation tails (its mean from the training pairs)."""
     from pco.evaluate import mean_motion_prediction, relative_rmse
 
-    split = pair_split(cfg)
-    truth = _pieces_targets(cfg, split.val)
-    pred = mean_motion_prediction(_pieces_targets(cfg, split.train), len(truth))
+    truth = _pieces_targets(cfg, pair_split(cfg).val)
+    pred = mean_motion_prediction(training_targets(cfg), len(truth))
     return {**relative_rmse(truth, pred), "pairs": len(truth)}
 
 

@@ -95,7 +95,7 @@ class Plan:
     def first_screen(self) -> str:
         cfg = self.cfg
         data = ("real KITTI" if cfg.uses_real_kitti else "synthetic KITTI (simulated HDL-64E)")
-        lines = [f"pco reproduce: profile '{cfg.name}' on {data} at {_relative(cfg.data_root)}",
+        lines = [f"pco reproduce: profile '{cfg.name}' on {data} at {relative_path(cfg.data_root)}",
                  f"device: {self.device}",
                  f"disk: {_size(self.bytes)} to write ("
                  + ", ".join(f"{k} {_size(v)}" for k, v in self.disk.items())
@@ -122,7 +122,7 @@ def _size(n: float) -> str:
     return f"{int(n)} B"
 
 
-def _relative(path: Path) -> str:
+def relative_path(path: Path) -> str:
     """A path under the project (or ``PCO_HOME``) as ``data/...``; others as they are."""
     for root in (work_root(), PROJECT_ROOT):
         try:
@@ -197,23 +197,6 @@ def time_model(cfg: Config, model_name: str, device) -> tuple[float, str, int]:
     return rate, precision_name(amp), n_parameters(model) + sum(b.numel() for b in model.buffers())
 
 
-def estimate_seconds(cfg: Config, device, runs: list[tuple[str, int]] | None = None
-                     ) -> tuple[float, dict]:
-    """(seconds for the trainings ``runs``, model -> samples/s) from timed steps here.
-
-    ``runs``: (model, seed) pairs, default ``planned_runs(cfg)``; only their models are timed.
-    """
-    runs = planned_runs(cfg) if runs is None else list(runs)
-    frames = frame_counts(cfg)
-    rates, seconds = {}, 0.0
-    for name in dict.fromkeys(m for m, _ in runs):
-        rates[name] = time_model(cfg, name, device)[0]
-        epochs = for_model(cfg, name).train.epochs
-        seconds += (sum(m == name for m, _ in runs) * training_samples(cfg, name, frames)
-                    * epochs / rates[name])
-    return seconds, rates
-
-
 def _encoded_bytes(cfg: Config, encoding: str) -> int:
     import numpy as np
 
@@ -224,6 +207,17 @@ def _encoded_bytes(cfg: Config, encoding: str) -> int:
     return int(np.prod(shape)) * np.dtype(STORE_DTYPE.get(encoding, dtype)).itemsize
 
 
+def scans_to_simulate(cfg: Config, frames: dict[str, int]) -> int:
+    """Scans the simulator still has to write: those of every incomplete synthetic sequence."""
+    if cfg.uses_real_kitti:
+        return 0
+    from pco.data.synthetic import MANIFEST
+
+    return sum(cfg.data.frames for seq in cfg.data.sequences
+               if not (Path(cfg.data_root) / "sequences" / seq / MANIFEST).is_file()
+               or frames[seq] < cfg.data.frames)
+
+
 def disk_estimate(cfg: Config, frames: dict[str, int], trainings: list[Training]
                   ) -> tuple[dict[str, int], int]:
     """({"data", "caches", "runs", "results"} -> bytes not yet on disk, headroom bytes)."""
@@ -232,10 +226,7 @@ def disk_estimate(cfg: Config, frames: dict[str, int], trainings: list[Training]
 
     s = cfg.sensor
     scan = s.beams * s.azimuth_steps * RETURN_FRACTION * POINT_BYTES
-    data = 0 if cfg.uses_real_kitti else sum(
-        cfg.data.frames for seq in cfg.data.sequences
-        if not (Path(cfg.data_root) / "sequences" / seq / ".pco-synthetic.json").is_file()
-        or frames[seq] < cfg.data.frames) * scan
+    data = scans_to_simulate(cfg, frames) * scan
     caches = 0
     for encoding in sorted(set(ENCODING.values())):
         for seq, n in frames.items():
@@ -268,16 +259,14 @@ def make_plan(cfg: Config, device, device_name: str | None = None, fresh: bool =
     from pco import experiments as ex
 
     frames = frame_counts(cfg)
-    have_data = cfg.uses_real_kitti or all(
-        (Path(cfg.data_root) / "sequences" / seq / ".pco-synthetic.json").is_file()
-        and frames[seq] >= cfg.data.frames for seq in cfg.data.sequences)
+    missing = scans_to_simulate(cfg, frames)
     timed: dict[str, tuple[float, str, int]] = {}
     trainings = []
     for model, seed in planned_runs(cfg):
         mcfg = for_model(cfg, model)
         status = "train"
-        if have_data and not fresh:
-            run, done = ex.find_run(ex._with_seed(mcfg, seed), model)
+        if not missing and not fresh:  # runs of data still to be made cannot be reused
+            run, done = ex.run_status(cfg, model, seed)
             status = "reuse" if done else ("resume" if run is not None else "train")
         if model not in timed:
             timed[model] = time_model(cfg, model, device)
@@ -287,8 +276,5 @@ def make_plan(cfg: Config, device, device_name: str | None = None, fresh: bool =
                                   rate, params))
     disk, headroom = disk_estimate(cfg, frames, trainings)
     free, where = free_space(work_root())
-    missing = 0 if cfg.uses_real_kitti else sum(
-        cfg.data.frames for s in cfg.data.sequences
-        if not (Path(cfg.data_root) / "sequences" / s / ".pco-synthetic.json").is_file())
     return Plan(cfg, device_name or str(device), trainings, disk, headroom, free, where,
                 missing)

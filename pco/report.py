@@ -24,12 +24,17 @@ from datetime import datetime
 from pathlib import Path
 
 from pco.config import PROJECT_ROOT
+from pco.plan import relative_path as _relative
 
 NOTEBOOKS_DIR = PROJECT_ROOT / "notebooks"
 
 
 class NotebookError(RuntimeError):
     """A notebook failed while executing; the message names it and the failing cell."""
+
+
+class PublishError(RuntimeError):
+    """A report cannot be published: the README has no results block to rewrite."""
 
 
 def course_notebooks(first: int = 0, last: int = 99) -> list[Path]:
@@ -109,12 +114,6 @@ class _Timer:
     def __exit__(self, kind, exc, tb):
         if exc is None:
             print(f"      done in {time.perf_counter() - self.t:.0f} s", flush=True)
-
-
-def _relative(path: Path) -> str:
-    from pco.plan import _relative as relative
-
-    return relative(path)
 
 
 def _atomic_text(path: Path, text: str) -> None:
@@ -211,21 +210,29 @@ def validation_table(validation: dict, seeds_label: str):
     return df
 
 
+def _coverage(cfg, sequence: str):
+    """Per scan, the fraction of panorama pixels that hold a return (the encoded cache)."""
+    import numpy as np
+
+    from pco.dataset import open_cache
+
+    return (np.asarray(open_cache(cfg, sequence, "panoramic")[0]) > 0).mean(axis=(1, 2))
+
+
 def halves_table(cfg, result: dict):
     """DeepPCO (first seed) on each half of each test drive: t_rel, the bias of its forward
     motion and the true forward motion (m per frame), and the panorama coverage there."""
     import numpy as np
     import pandas as pd
 
-    from pco.data.kitti import KittiOdometry
-    from pco.dataset import open_cache
+    from pco.experiments import relative_targets
     from pco.geometry import relative_poses, to_6dof
 
     rows = {}
     for seq in cfg.data.test:
-        truth = to_6dof(relative_poses(KittiOdometry(cfg.data_root, seq).poses))
+        truth = relative_targets(cfg, seq)
         pred = to_6dof(relative_poses(result[seq]["poses"]))
-        filled = (np.asarray(open_cache(cfg, seq, "panoramic")[0]) > 0).mean(axis=(1, 2))
+        filled = _coverage(cfg, seq)
         n = len(truth) // 2
         for half, part in (("first half", slice(0, n)), ("second half", slice(n, None))):
             err = pred[part, :3] - truth[part, :3]
@@ -242,17 +249,14 @@ def halves_table(cfg, result: dict):
 def drives_table(cfg):
     """Every drive's forward motion (m per frame) and panorama coverage: what the test drives
     share with the training drives and what they do not."""
-    import numpy as np
     import pandas as pd
 
-    from pco.data.kitti import KittiOdometry
-    from pco.dataset import open_cache
-    from pco.geometry import relative_poses, to_6dof
+    from pco.experiments import relative_targets
 
     rows = {}
     for seq in cfg.data.sequences:
-        motion = to_6dof(relative_poses(KittiOdometry(cfg.data_root, seq).poses))[:, 0]
-        filled = (np.asarray(open_cache(cfg, seq, "panoramic")[0]) > 0).mean(axis=(1, 2))
+        motion = relative_targets(cfg, seq)[:, 0]
+        filled = _coverage(cfg, seq)
         rows[seq] = {"split": "test" if seq in cfg.data.test else "train",
                      "forward motion (m/frame)": float(motion.mean()),
                      "min pixels with a return (%)": 100.0 * float(filled.min()),
@@ -406,7 +410,7 @@ def publish(out: Path, folder: Path, readme: Path = README) -> Path:
     text = readme.read_text()
     start, end = text.find(README_BLOCK[0]), text.find(README_BLOCK[1])
     if start < 0 or end < start:
-        raise NotebookError(f"{readme}: no results block ({README_BLOCK[0]} ... "
+        raise PublishError(f"{readme}: no results block ({README_BLOCK[0]} ... "
                             f"{README_BLOCK[1]}) to rewrite")
     _atomic_text(readme, text[:start] + readme_results(folder) + text[end + len(README_BLOCK[1]):])
     return folder
@@ -430,7 +434,6 @@ def reproduce(profile: str | None = None, kitti_root: str | None = None, fresh: 
     over an hour or 5 GB asks first unless ``yes``.
     """
     import shutil
-    import sys
 
     import torch
     import yaml

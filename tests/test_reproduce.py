@@ -100,20 +100,26 @@ def test_dry_run_prints_the_plan_and_writes_nothing(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_estimate_times_only_the_runs_asked_for(tiny_root):
+def test_the_estimate_counts_only_the_trainings_not_finished_yet(plan, results, home,
+                                                                 monkeypatch):
+    """Before the run every training is to do and costs epochs x samples / samples-per-s;
+    after it, the same plan reuses all of them and estimates nothing."""
     import torch
 
-    from pco.config import load_config
-    from pco.plan import estimate_seconds, training_samples
+    from pco.plan import make_plan, planned_runs, training_samples
 
-    cfg = load_config("tiny")
-    assert estimate_seconds(cfg, torch.device("cpu"), []) == (0.0, {})
-    # seconds x samples/s = the samples those runs train on: 2 seeds x one epoch's samples
-    runs = [("two_stream", 0), ("two_stream", 1)]
-    seconds, rates = estimate_seconds(cfg, torch.device("cpu"), runs)
-    assert list(rates) == ["two_stream"] and rates["two_stream"] > 0
-    samples = training_samples(cfg, "two_stream")
-    assert seconds * rates["two_stream"] == pytest.approx(2 * samples * cfg.train.epochs)
+    monkeypatch.setenv("PCO_HOME", str(home))  # the reproduction's own data and runs
+    cfg = plan.cfg
+    assert [(t.model, t.seed) for t in plan.trainings] == planned_runs(cfg)
+    assert {t.status for t in plan.trainings} == {"train"}
+    for t in plan.trainings:
+        assert t.samples == training_samples(cfg, t.model) and t.samples_per_s > 0
+        assert t.seconds * t.samples_per_s == pytest.approx(t.samples * t.epochs)
+    assert plan.seconds == pytest.approx(sum(t.seconds for t in plan.trainings))
+    assert plan.seconds > 0
+    again = make_plan(cfg, torch.device("cpu"))
+    assert {t.status for t in again.trainings} == {"reuse"} and again.seconds == 0.0
+    assert again.disk["data"] == again.disk["caches"] == again.disk["runs"] == 0
 
 
 @pytest.mark.parametrize("model", ["deeppco", "two_stream", "deepvo", "pointnet"])
@@ -190,13 +196,13 @@ def test_table_i_rows_come_from_their_own_runs(results, home, monkeypatch):
     df = pd.read_csv(folder / "tables" / "table_i.csv", index_col=0)
     for model in ex.TABLE_I_MODELS:
         mcfg = for_model(cfg, model)
-        run, done = ex.find_run(mcfg, model)
+        run, done = ex.run_status(cfg, model)
         assert done, model
         for seq in cfg.data.test:
             cached = ex.evaluate_run(mcfg, model, run)[seq]
             assert df.loc[DISPLAY[model], f"{seq}: t_rel (m)"] == pytest.approx(cached["t_rel_m"])
             assert df.loc[DISPLAY[model], f"{seq}: r_rel (deg)"] == pytest.approx(cached["r_rel_deg"])
-    run, _ = ex.find_run(for_model(cfg, "deeppco"), "deeppco")
+    run, _ = ex.run_status(cfg, "deeppco")
     for seq in cfg.data.test:  # no cache: the weights, the scans, Table I's formula
         pred = ex.predict_sequence(load_model(run), cfg, "deeppco", seq)
         truth = to_6dof(relative_poses(KittiOdometry(cfg.data_root, seq).poses))
@@ -218,7 +224,7 @@ def test_table_ii_rows_are_the_deeppco_heads(results, home, monkeypatch):
         per_seed = []
         for seed in cfg.train.seeds:
             scfg = for_model(ex._with_seed(cfg, seed), "deeppco")
-            run, done = ex.find_run(scfg, "deeppco")
+            run, done = ex.run_status(cfg, "deeppco", seed)
             assert done, (head, seed)
             per_seed.append(ex.evaluate_run(scfg, head, run))
         for seq in cfg.data.test:

@@ -312,7 +312,7 @@ def test_a_run_killed_in_its_first_epoch_is_replaced_not_left_beside(data, tmp_p
     assert not (stale / "checkpoint.pt").exists()
     assert train_module.train_one_epoch is real
     run = ex.trained_run(cfg, FAST, verbose=False)
-    assert ex.stale_runs(cfg, FAST) == [] and ex.find_run(cfg, FAST) == (run, True)
+    assert ex.stale_runs(cfg, FAST) == [] and ex.run_status(cfg, FAST) == (run, True)
     # one folder: the stale one was removed (the new one may reuse its name within a second)
     assert [p.name for p in cfg.runs_dir.glob(f"*-{FAST}")
             if p.is_dir() and not p.is_symlink()] == [run.name]
