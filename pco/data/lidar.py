@@ -197,6 +197,12 @@ class DriveStyle:
     bends: float  # gentle curves per km
     bend_radius: tuple[float, float] = (60.0, 400.0)  # m
     hills: float = 0.03  # steepest road slope (rise / run)
+    # how hard it is driven (the scenarios of notebook 07 change these)
+    corner_radius: tuple[float, float] = (MIN_RADIUS, 20.0)  # m
+    lateral: float = A_LAT  # m/s^2, the cornering limit
+    accel: float = A_ACC  # m/s^2
+    brake: float = A_DEC  # m/s^2
+    hold: tuple[float, float] = (4.0, 10.0)  # s, how long each cruise speed is held
 
 
 def procedural_drive(style: DriveStyle, frames: int, rng: np.random.Generator,
@@ -260,7 +266,7 @@ def _curvature(style: DriveStyle, s: np.ndarray, rng: np.random.Generator) -> np
     at = rng.uniform(0.1, 0.6) * (1000.0 / per_km) if per_km else np.inf
     while at < s[-1]:
         if rng.random() < style.corners / per_km:
-            radius, angle = rng.uniform(MIN_RADIUS, 20.0), np.radians(rng.uniform(60, 100))
+            radius, angle = rng.uniform(*style.corner_radius), np.radians(rng.uniform(60, 100))
         else:
             radius, angle = rng.uniform(*style.bend_radius), np.radians(rng.uniform(5, 35))
         arc = radius * angle
@@ -278,13 +284,13 @@ def _speed_profile(style, s, kappa, rng, rate_hz) -> np.ndarray:
     at = 0.0
     while at <= s[-1]:
         speed = rng.uniform(*style.speed) * rate_hz
-        hold = speed * rng.uniform(4.0, 10.0)
+        hold = speed * rng.uniform(*style.hold)
         target[(s >= at) & (s < at + hold)] = speed
         at += hold
-    cap = np.minimum(target, np.sqrt(A_LAT / np.maximum(np.abs(kappa), 1e-9))) ** 2
-    cap = np.minimum.accumulate(cap - 2 * A_ACC * s) + 2 * A_ACC * s
-    back = s[-1] - s
-    cap = (np.minimum.accumulate((cap - 2 * A_DEC * back)[::-1]) + 2 * A_DEC * back[::-1])[::-1]
+    cap = np.minimum(target, np.sqrt(style.lateral / np.maximum(np.abs(kappa), 1e-9))) ** 2
+    cap = np.minimum.accumulate(cap - 2 * style.accel * s) + 2 * style.accel * s
+    back, brake = s[-1] - s, style.brake
+    cap = (np.minimum.accumulate((cap - 2 * brake * back)[::-1]) + 2 * brake * back[::-1])[::-1]
     return np.sqrt(cap)
 
 

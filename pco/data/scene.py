@@ -65,6 +65,7 @@ class Street:
     traffic: float = 6.0  # moving cars per km of road
     traffic_speed: tuple = (6.0, 13.0)  # m/s
     trees: float = 0.5  # chance of a street tree every ~12 m of sidewalk
+    bare_open: bool = False  # open stretches hold nothing (no trees, bushes, poles): featureless
 
 
 def road_under(poses: np.ndarray, window: int = 11) -> np.ndarray:
@@ -205,7 +206,7 @@ def build_world(road_poses: np.ndarray, street: Street, rng: np.random.Generator
     _terrain(path, road, curb, b)
     _buildings(path, street, is_open, rng, b)
     _street_furniture(path, street, is_open, rng, b)
-    _open_land(path, road, is_open, rng, b)
+    _open_land(path, street, is_open, rng, b)
     return b.build(), Traffic(path, street, rng), path
 
 
@@ -370,8 +371,11 @@ def _trees(path, s, offset, rng, b: Builder, clear=(-np.inf, -np.inf)) -> None:
                 yaw, crown[:, None] * squash, FOLIAGE)
 
 
-def _open_land(path, road: Road, is_open, rng, b: Builder) -> None:
+def _open_land(path, street: Street, is_open, rng, b: Builder) -> None:
     """Open stretches: a few trees and bushes scattered back from the road, power poles."""
+    if street.bare_open:
+        return
+    road = street.road
     s = path.s[0] + rng.uniform(0, path.s[-1] - path.s[0], int((path.s[-1] - path.s[0]) / 12))
     s = s[is_open(s)]
     side = np.where(rng.random(len(s)) < 0.5, -1.0, 1.0)

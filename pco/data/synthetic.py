@@ -83,23 +83,50 @@ DRIVES = {
 }
 
 
+#: drives where a constant-velocity guess is wrong (notebook 07), each a change of the
+#: sequence's own drive style and street: (DriveStyle fields, Street fields)
+SCENARIOS = {
+    # stop and go: a new cruise speed every 1.5-3 s, braking at 6 m/s^2 (an emergency stop
+    # is ~8), pulling away at 3 m/s^2
+    "braking": ({"speed": (0.1, 1.6), "hold": (1.5, 3.0), "brake": 6.0, "accel": 3.0}, {}),
+    # sharp turns at speed: 10 corners per km of radius 12-25 m taken at up to 7 m/s^2
+    "turns": ({"speed": (1.0, 1.5), "corners": 10, "corner_radius": (12.0, 25.0),
+               "lateral": 7.0}, {}),
+    # after the first 30 % an empty road between guard rails: no building, tree, pole or
+    # car to hold a registration along the road
+    "featureless": ({}, {"open_from": 0.3, "open_parts": 0, "bare_open": True,
+                         "road": HIGHWAY, "parked": 0.0, "traffic": 0.0}),
+}
+
+
 class SyntheticError(ValueError):
     """A bad simulator setting or a root the simulator must not write into."""
 
 
 def simulate(root, sequences=("00",), frames: int = 200, sensor: SensorConfig | None = None,
              seed: int = 0, poses_file=None, progress: bool = True,
-             workers: int | None = None) -> Path:
+             workers: int | None = None, scenario: str | None = None, skip: int = 1) -> Path:
     """Write synthetic KITTI sequences under ``root`` (skipping complete ones); returns root.
 
     ``poses_file``: a KITTI poses file (camera-0 frame) to drive along instead of the
     procedural drive, or a folder holding ``XX.txt`` per sequence (e.g. KITTI's
     ``poses/``); a file with fewer poses than ``frames`` shortens that sequence (warned).
+    ``scenario``: one of ``SCENARIOS`` (braking, turns, featureless) changes each
+    sequence's drive. ``skip``: keep every ``skip``-th scan of the drive (dropped
+    frames: scan j of a skip-k drive is scan j*k of the same drive at skip 1, so the
+    motion per frame is k times larger).
     Sequences run in parallel on ``workers`` processes (default: 2, or the cores there are).
     """
     root, sensor = Path(root), sensor or SensorConfig()
     _check(sensor, frames)
-    jobs = [_job(root, _sequence_id(s), frames, sensor, seed, poses_file) for s in sequences]
+    if scenario is not None and scenario not in SCENARIOS:
+        raise SyntheticError(f"scenario '{scenario}': unknown (known: {', '.join(SCENARIOS)})")
+    if not (isinstance(skip, (int, np.integer)) and skip >= 1):
+        raise SyntheticError(f"simulate: skip={skip!r}: need an integer >= 1")
+    if skip > 1 and poses_file is not None:
+        raise SyntheticError("simulate: skip applies to the procedural drive, not to --poses")
+    jobs = [_job(root, _sequence_id(s), frames, sensor, seed, poses_file, scenario, skip)
+            for s in sequences]
     todo = [job for job in jobs if not _complete(root, job)]
     if todo:
         _run(todo, progress, min(workers or 2, os.cpu_count() or 1, len(todo)))
@@ -132,7 +159,8 @@ def _check(sensor: SensorConfig, frames: int) -> None:
             raise SyntheticError(f"simulate: {message}")
 
 
-def _job(root: Path, sequence: str, frames: int, sensor, seed: int, poses_file) -> dict:
+def _job(root: Path, sequence: str, frames: int, sensor, seed: int, poses_file,
+         scenario: str | None = None, skip: int = 1) -> dict:
     """Everything one sequence's generation depends on (its manifest's ``params``)."""
     poses = None
     if poses_file is not None:
@@ -150,8 +178,13 @@ def _job(root: Path, sequence: str, frames: int, sensor, seed: int, poses_file) 
             frames = count
         poses = {"file": str(path.resolve()),
                  "sha256": hashlib.sha256(path.read_bytes()).hexdigest()}
-    return {"version": VERSION, "sequence": sequence, "frames": int(frames), "seed": int(seed),
-            "sensor": dataclasses.asdict(sensor), "poses": poses, "root": str(root)}
+    job = {"version": VERSION, "sequence": sequence, "frames": int(frames), "seed": int(seed),
+           "sensor": dataclasses.asdict(sensor), "poses": poses, "root": str(root)}
+    if scenario is not None:  # only when set: the plain drives keep their manifests
+        job["scenario"] = scenario
+    if skip > 1:
+        job["skip"] = int(skip)
+    return job
 
 
 def _params(job: dict) -> dict:
@@ -287,31 +320,45 @@ def _write_sequence(job: dict, report) -> None:
     sensor, seed = SensorConfig(**job["sensor"]), job["seed"]
     key = int(sequence) if sequence.isdigit() else zlib.crc32(sequence.encode())
     calib = make_calib(seed)
-    style, street = DRIVES.get(f"{key % 11:02d}" if sequence.isdigit() else "00")
+    style, street = drive_of(sequence, job.get("scenario"))
+    skip = job.get("skip", 1)
     if job["poses"]:
         poses = camera_to_velodyne(read_poses(job["poses"]["file"])[:frames], calib["Tr"])
         road = road_under(poses)
-    else:
-        poses, road = procedural_drive(style, frames, np.random.default_rng([seed, key, 2]),
-                                       sensor.rate_hz)
+    else:  # the whole drive at the sensor's rate; a skip keeps every skip-th scan of it
+        poses, road = procedural_drive(style, (frames - 1) * skip + 1,
+                                       np.random.default_rng([seed, key, 2]), sensor.rate_hz)
     world, traffic, _ = build_world(road, street, np.random.default_rng([seed, key, 1]))
     lidar, points = Lidar(sensor, world), []
     for i in range(frames):
-        path = velodyne / f"{i:06d}.bin"
+        path, at = velodyne / f"{i:06d}.bin", i * skip
         if not path.exists():  # a resumed run redoes only missing scans (each is seeded alone)
-            scan = lidar.scan(poses, i, np.random.default_rng([seed, key, 3, i]),
-                              traffic.at(i / sensor.rate_hz))
+            scan = lidar.scan(poses, at, np.random.default_rng([seed, key, 3, at]),
+                              traffic.at(at / sensor.rate_hz))
             write_scan(path, scan)
         points.append(path.stat().st_size // 16)
         report(1)
 
+    poses = poses[::skip]
     write_calib(folder / "calib.txt", calib)
-    _write_text(folder / "times.txt", "".join(f"{i / sensor.rate_hz:.6e}\n" for i in range(frames)))
+    _write_text(folder / "times.txt",
+                "".join(f"{i * skip / sensor.rate_hz:.6e}\n" for i in range(frames)))
     relative = inverse(poses[0]) @ poses  # KITTI's ground truth starts at the identity
     write_poses(poses_out, velodyne_to_camera(relative, calib["Tr"]))
     _write_text(manifest, json.dumps({"params": params, "poses_file": job["poses"],
                                       "stats": drive_stats(relative, points)}, indent=1))
     partial.unlink(missing_ok=True)
+
+
+def drive_of(sequence: str, scenario: str | None = None) -> tuple[DriveStyle, Street]:
+    """The drive style and street of a sequence id (its KITTI namesake's), changed by a
+    scenario of ``SCENARIOS``; other names drive like 00."""
+    base = f"{int(sequence) % 11:02d}" if sequence.isdigit() else "00"
+    style, street = DRIVES[base]
+    if scenario is None:
+        return style, street
+    drive, lined = SCENARIOS[scenario]
+    return dataclasses.replace(style, **drive), dataclasses.replace(street, **lined)
 
 
 def make_calib(seed: int) -> dict[str, np.ndarray]:
