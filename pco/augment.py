@@ -96,3 +96,50 @@ class Mirrored(Dataset):
             for j, i in enumerate(flip):
                 items[i] = (x[j], y[j])
         return items
+
+
+class CorruptionMix(Dataset):
+    """``clean`` with a ``fraction`` of its items taken from ``corrupted`` versions instead.
+
+    ``corrupted``: datasets with exactly ``clean``'s items, each built on scans corrupted
+    one way (``pco.corruptions``, ``PairDataset(corruption=...)``). Item i is corrupted
+    when a hash of (seed, i) falls below ``fraction``, by version ``i``'s second hash: the
+    same items every epoch (the network sees each pair one way), shuffled by the sampler.
+    """
+
+    def __init__(self, clean: Dataset, corrupted: list[Dataset], fraction: float, seed: int = 0):
+        for d in corrupted:
+            if len(d) != len(clean):
+                raise AugmentError(f"corruption augmentation: a corrupted set of {len(d)} items "
+                                   f"for {len(clean)} clean ones")
+        self.clean, self.corrupted = clean, list(corrupted)
+        rng = np.random.default_rng([seed, 11])
+        hit = rng.random(len(clean)) < fraction
+        # 0: clean; v + 1: corrupted version v
+        self.version = np.where(hit, 1 + rng.integers(0, max(len(corrupted), 1), len(clean)), 0)
+        if not corrupted:
+            self.version[:] = 0
+
+    def __len__(self) -> int:
+        return len(self.clean)
+
+    def _source(self, v: int) -> Dataset:
+        return self.clean if v == 0 else self.corrupted[v - 1]
+
+    def __getitem__(self, index):
+        return self._source(int(self.version[index]))[index]
+
+    def __getitems__(self, indices):
+        """One vectorized gather per version, then the items back in the asked order."""
+        indices = np.asarray(indices)
+        out = [None] * len(indices)
+        version = self.version[indices]
+        for v in np.unique(version):
+            where = np.flatnonzero(version == v)
+            source = self._source(int(v))
+            items = (source.__getitems__(indices[where].tolist()) if hasattr(source, "__getitems__")
+                     else [source[int(i)] for i in indices[where]])
+            for j, item in zip(where, items):
+                out[j] = item
+        return out
+

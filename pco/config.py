@@ -110,6 +110,10 @@ class TrainConfig:
     seeds: list[int] = field(default_factory=lambda: [0, 1, 2, 3, 4])  # ablation repeats
     flownet_weights: str | None = None  # FlowNetS checkpoint for transfer learning
     amp: bool = True  # mixed precision where it pays and is exact enough (train.mixed_precision)
+    # beyond the paper (notebook 08): each training pair, at this fraction, taken from scans
+    # corrupted by one of these (``pco.corruptions``, "kind-level"), the same pair each epoch
+    corruption_aug: list[str] = field(default_factory=list)
+    corruption_fraction: float = 0.5
 
 
 @dataclass
@@ -229,6 +233,7 @@ def _validate(cfg: Config) -> None:
          "train.dropout must be empty or in [0, 1)"),
         (cfg.model.width > 0, "model.width must be positive"),
         (0.0 <= t.val_fraction < 1.0, "train.val_fraction must be in [0, 1)"),
+        (0.0 < t.corruption_fraction <= 1.0, "train.corruption_fraction must be in (0, 1]"),
         (d.frames >= 2, "data.frames must be at least 2 (a pair)"),
         (set(d.train) <= set(d.sequences), "data.train must be a subset of data.sequences"),
         (set(d.test) <= set(d.sequences), "data.test must be a subset of data.sequences"),
@@ -238,6 +243,13 @@ def _validate(cfg: Config) -> None:
     for ok, message in checks:
         if not ok:
             raise ConfigError(f"profile '{cfg.name}': {message}")
+    if t.corruption_aug:
+        from pco.corruptions import CorruptionError, parse
+
+        try:
+            [parse(c) for c in t.corruption_aug]
+        except CorruptionError as exc:
+            raise ConfigError(f"profile '{cfg.name}': train.corruption_aug: {exc}") from None
     _validate_recipes(cfg)
 
 
@@ -255,14 +267,24 @@ def _validate_recipes(cfg: Config) -> None:
         _merge(probe, entry, f"recipes.{model}")
 
 
+#: the training that defines a model name beyond its network, under any profile's recipe
+MODEL_TRAINING = {
+    # DeepPCO trained on scans corrupted as in the robustness study, one level per kind
+    # (the middle of each range of notebook 08), half the pairs corrupted
+    "deeppco_augmented": {"corruption_aug": ["noise-0.1", "dropout-0.6", "beams-16",
+                                             "fog-50", "motion-1"]},
+}
+
+
 def for_model(cfg: Config, model_name: str) -> Config:
     """``cfg`` with the profile's recipe for ``model_name`` applied to ``cfg.train``.
 
     A recipe (``recipes: {two_stream: {reverse_aug: false}}``) is how a profile gives one
     model settings of its own, chosen on validation; every other model keeps ``cfg.train``.
+    A model defined by its training (``MODEL_TRAINING``) gets that first.
     Applying it twice changes nothing, so a run's saved config resolves to itself.
     """
-    entry = cfg.recipes.get(model_name)
+    entry = {**MODEL_TRAINING.get(model_name, {}), **cfg.recipes.get(model_name, {})}
     if not entry:
         return cfg
     out = copy.deepcopy(cfg)

@@ -21,7 +21,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pco.geometry import inverse
 
 #: the levels of the study (notebook 08) per kind; the first is the clean scan
 LEVELS = {
@@ -67,6 +66,18 @@ class Corruption:
         ``motion``: the frame's relative pose inv(T_i) @ T_i+1 (motion only);
         ``sensor``: a ``SensorConfig`` (beams only: its rings)."""
         return corrupt(points, self.kind, self.level, seed, motion=motion, sensor=sensor)
+
+
+def parse(text: str) -> Corruption:
+    """``"noise-0.1"`` -> ``Corruption("noise", 0.1)`` (the form of ``Corruption.name``)."""
+    kind, _, level = str(text).partition("-")
+    try:
+        return Corruption(kind, float(level))
+    except ValueError as exc:
+        if isinstance(exc, CorruptionError):
+            raise
+        raise CorruptionError(f"corruption {text!r}: expected kind-level, e.g. noise-0.1 "
+                              f"(kinds: {', '.join(LEVELS)})") from None
 
 
 def _check_scan(points: np.ndarray) -> np.ndarray:
@@ -130,17 +141,24 @@ def motion_distortion(points: np.ndarray, motion: np.ndarray) -> np.ndarray:
 
     A column at azimuth a fires at tau = -a / 2 pi of a frame (the sweep starts
     behind the car, the scan's pose is the one looking ahead; ``pco.data.lidar``),
-    from the pose M^tau (the motion scaled, constant velocity); the sensor gives the
-    point in that pose's frame: p' = inv(M^tau) p.
+    from the pose M^tau = (R^tau, tau t) (the motion scaled, constant velocity); the
+    sensor gives the point in that pose's frame: p' = (R^tau)^T (p - tau t), with
+    R^tau about R's fixed axis k by tau theta (Rodrigues' formula, one angle per point).
     """
-    from pco.data.lidar import interpolate_poses
+    from scipy.spatial.transform import Rotation
 
     points = _check_scan(points).copy()
+    motion = np.asarray(motion, dtype=np.float64)
     xyz = points[:, :3].astype(np.float64)
     tau = -np.arctan2(xyz[:, 1], xyz[:, 0]) / (2 * np.pi)
-    at = interpolate_poses(np.stack([np.eye(4), np.asarray(motion, dtype=np.float64)]), tau)
-    back = inverse(at)
-    moved = np.einsum("nij,nj->ni", back[:, :3, :3], xyz) + back[:, :3, 3]
+    rotvec = Rotation.from_matrix(motion[:3, :3]).as_rotvec()
+    theta = np.linalg.norm(rotvec)
+    k = rotvec / theta if theta > 0 else np.zeros(3)
+    q = xyz - tau[:, None] * motion[:3, 3]
+    angle = -tau * theta  # the transpose: the rotation back
+    kxq = np.cross(k, q)
+    moved = (q + np.sin(angle)[:, None] * kxq
+             + (1 - np.cos(angle))[:, None] * np.cross(k, kxq))
     points[:, :3] = moved
     return points
 

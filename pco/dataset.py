@@ -76,13 +76,18 @@ def cache_params(cfg, encoding: str) -> dict:
     return {name: getattr(enc, name) for name in ENCODINGS[encoding]}
 
 
-def cache_stem(cfg: Config, encoding: str, sequence: str) -> tuple[str, dict]:
-    """File stem ``SEQ-ENCODING-KEY`` and the sidecar fields that the key hashes."""
+def cache_stem(cfg: Config, encoding: str, sequence: str, corruption=None) -> tuple[str, dict]:
+    """File stem ``SEQ-ENCODING-KEY`` (``SEQ-ENCODING-CORRUPTION-KEY`` for scans corrupted
+    first, ``pco.corruptions``) and the sidecar fields that the key hashes."""
     ident = {"version": CACHE_VERSION, "encoding": encoding,
              "params": cache_params(cfg, encoding),
              "source": source_identity(cfg.data_root, sequence)}
+    label = encoding
+    if corruption is not None:  # only then: the clean caches keep their keys
+        ident["corruption"] = [corruption.kind, corruption.level]
+        label = f"{encoding}-{corruption.name}"
     key = hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()[:12]
-    return f"{ident['source']['sequence']}-{encoding}-{key}", ident
+    return f"{ident['source']['sequence']}-{label}-{key}", ident
 
 
 def _seed(sequence: str, frame: int) -> list[int]:
@@ -91,23 +96,35 @@ def _seed(sequence: str, frame: int) -> list[int]:
     return [s, int(frame)]
 
 
-def _encode_chunk(root, sequence, encoding, enc_cfg, partial, start, stop, chunk_id):
-    """Pool task: encode scans [start, stop) straight into the partial memmap."""
+def _encode_chunk(root, sequence, encoding, enc_cfg, partial, start, stop, chunk_id,
+                  corruption=None, sensor=None):
+    """Pool task: encode scans [start, stop) straight into the partial memmap (each scan
+    corrupted first when a corruption is given, seeded by its sequence and frame)."""
     seq = KittiOdometry(root, sequence)
     out = np.load(partial, mmap_mode="r+")
     for i in range(start, stop):
-        out[i] = encode(encoding, seq[i], enc_cfg, seed=_seed(seq.sequence, int(seq.frames[i])))
+        points, seed = seq[i], _seed(seq.sequence, int(seq.frames[i]))
+        if corruption is not None:
+            motion = None
+            if corruption.kind == "motion":  # the motion through this scan's sweep
+                a, b = (i, i + 1) if i + 1 < len(seq) else (i - 1, i)
+                motion = inverse(seq.poses[a]) @ seq.poses[b]
+            points = corruption.apply(points, [*seed, 7], motion=motion, sensor=sensor)
+        out[i] = encode(encoding, points, enc_cfg, seed=seed)
     out.flush()
     del out
     return chunk_id
 
 
 def build_cache(cfg: Config, encoding: str = "panoramic", sequences=None, *, workers=None,
-                progress: bool = False, cache_dir=None, chunk: int = CHUNK) -> dict[str, Path]:
+                progress: bool = False, cache_dir=None, chunk: int = CHUNK,
+                corruption=None) -> dict[str, Path]:
     """Encode each sequence once (or reuse its complete cache); {sequence: .npy path}.
 
     ``sequences`` defaults to ``cfg.data.sequences``; ``workers`` to every core (1 runs
-    in this process); ``cache_dir`` to ``cfg.cache_dir``.
+    in this process); ``cache_dir`` to ``cfg.cache_dir``. ``corruption``: a
+    ``pco.corruptions.Corruption`` applied to every scan before it is encoded (its own
+    cache file beside the clean one).
     """
     cache_dir = Path(cache_dir or cfg.cache_dir)
     cache_dir.mkdir(parents=True, exist_ok=True)
@@ -116,17 +133,19 @@ def build_cache(cfg: Config, encoding: str = "panoramic", sequences=None, *, wor
     workers = int(workers or os.cpu_count() or 1)
     out = {}
     for sequence in sequences or cfg.data.sequences:
-        stem, ident = cache_stem(cfg, encoding, sequence)
+        stem, ident = cache_stem(cfg, encoding, sequence, corruption)
         final = cache_dir / f"{stem}.npy"
         if not (final.is_file() and (cache_dir / f"{stem}.json").is_file()):
-            _convert(cfg, encoding, ident, cache_dir, stem, workers, progress, chunk)
-        _json_write(cache_dir / f"{ident['source']['sequence']}-{encoding}.latest.json",
-                    {"stem": stem})
+            _convert(cfg, encoding, ident, cache_dir, stem, workers, progress, chunk, corruption)
+        if corruption is None:  # PairDataset(folder) reads the clean cache built last
+            _json_write(cache_dir / f"{ident['source']['sequence']}-{encoding}.latest.json",
+                        {"stem": stem})
         out[ident["source"]["sequence"]] = final
     return out
 
 
-def _convert(cfg, encoding, ident, cache_dir: Path, stem: str, workers, progress, chunk):
+def _convert(cfg, encoding, ident, cache_dir: Path, stem: str, workers, progress, chunk,
+             corruption=None):
     from tqdm.auto import tqdm
 
     seq = KittiOdometry(cfg.data_root, ident["source"]["sequence"])
@@ -148,8 +167,10 @@ def _convert(cfg, encoding, ident, cache_dir: Path, stem: str, workers, progress
     t0 = time.perf_counter()
     bar = tqdm(total=n, initial=sum(b - a for c, (a, b) in enumerate(chunks) if c in done),
                desc=f"encode {stem}", unit="scan", disable=not progress)
-    jobs = [(str(cfg.data_root), seq.sequence, encoding, cfg.encoding, str(partial), *chunks[c], c)
-            for c in todo]
+    if corruption is not None and corruption.kind == "motion" and seq.poses is None:
+        raise CacheError(f"sequence {seq.sequence}: motion distortion needs ground-truth poses")
+    jobs = [(str(cfg.data_root), seq.sequence, encoding, cfg.encoding, str(partial), *chunks[c], c,
+             corruption, cfg.sensor) for c in todo]
 
     def finished(c):
         done.add(c)
@@ -182,16 +203,20 @@ def _convert(cfg, encoding, ident, cache_dir: Path, stem: str, workers, progress
     marker.unlink()
 
 
-def open_cache(cache, sequence: str, encoding: str) -> tuple[np.ndarray, dict, np.ndarray | None]:
+def open_cache(cache, sequence: str, encoding: str, corruption=None
+               ) -> tuple[np.ndarray, dict, np.ndarray | None]:
     """(memmap of the encoded scans, sidecar, poses or None) of one sequence.
 
-    ``cache`` is a ``Config`` (the file of exactly its parameters and data) or a cache
-    directory (the file ``build_cache`` wrote last for this sequence and encoding).
+    ``cache`` is a ``Config`` (the file of exactly its parameters and data, corrupted by
+    ``corruption`` if given) or a cache directory (the clean file ``build_cache`` wrote
+    last for this sequence and encoding).
     """
     if isinstance(cache, Config):
         cache_dir = cache.cache_dir
-        stem = cache_stem(cache, encoding, sequence)[0]
+        stem = cache_stem(cache, encoding, sequence, corruption)[0]
     else:
+        if corruption is not None:
+            raise CacheError("open_cache: a corrupted cache is found through a Config")
         cache_dir = Path(cache)
         latest = cache_dir / f"{sequence}-{encoding}.latest.json"
         if not latest.is_file():
@@ -221,10 +246,11 @@ class PairDataset(torch.utils.data.Dataset):
     ``reverse_aug`` appends every item reversed (x swapped, y of the inverse motion),
     doubling the length. ``window=T`` (DeepVO) gives T consecutive pairs: x (T, ...),
     y (T, 6). ``cache``: a Config (default sequences: its training split) or a directory.
+    ``corruption``: the pairs of the scans corrupted first (``pco.corruptions``).
     """
 
     def __init__(self, cache, sequences=None, encoding="panoramic", skip=1, reverse_aug=False,
-                 window=1):
+                 window=1, corruption=None):
         if sequences is None:
             if not isinstance(cache, Config):
                 raise CacheError("PairDataset: give sequences when cache is a directory")
@@ -239,7 +265,7 @@ class PairDataset(torch.utils.data.Dataset):
         self._data, self._meta, self._poses, self._fwd, self._bwd = [], [], [], [], []
         starts = []
         for k, seq in enumerate(self.sequences):
-            data, meta, poses = open_cache(cache, seq, encoding)
+            data, meta, poses = open_cache(cache, seq, encoding, corruption)
             if poses is None:
                 raise CacheError(f"sequence {seq}: no ground-truth poses, so no targets")
             a, b = poses[:-self.skip], poses[self.skip:]

@@ -40,15 +40,24 @@ def prepare_data(cfg: Config, model_name: str, sequences: list[str]) -> None:
 
     ensure_dataset(cfg, progress=False)
     build_cache(cfg, encoding_of(model_name), sequences)
+    for corruption in corruptions_of(cfg):  # the corrupted versions the training mixes in
+        build_cache(cfg, encoding_of(model_name), sequences, corruption=corruption)
 
 
 def _pairs(cfg: Config, model_name: str, sequences: list[str], window: int,
-           reverse_aug: bool = False):
+           reverse_aug: bool = False, corruption=None):
     from pco.dataset import PairDataset
 
     # the Config (not the folder) as cache: exactly its encoding parameters and data
     return PairDataset(cfg, list(dict.fromkeys(sequences)), encoding_of(model_name),
-                       reverse_aug=reverse_aug, window=window)
+                       reverse_aug=reverse_aug, window=window, corruption=corruption)
+
+
+def corruptions_of(cfg: Config) -> list:
+    """The ``pco.corruptions.Corruption`` of each ``train.corruption_aug`` entry."""
+    from pco.corruptions import parse
+
+    return [parse(c) for c in cfg.train.corruption_aug]
 
 
 def sample_counts(cfg: Config, model_name: str, sequences: list[str], window: int) -> dict:
@@ -57,7 +66,7 @@ def sample_counts(cfg: Config, model_name: str, sequences: list[str], window: in
     return {s: len(pairs.indices(s)) for s in sequences}
 
 
-def _subset(cfg, model_name, pieces, window, reverse_aug) -> Dataset | None:
+def _subset(cfg, model_name, pieces, window, reverse_aug, corruption=None) -> Dataset | None:
     """One PairDataset over the pieces' sequences, narrowed to the pieces' items
     (non-overlapping windows for a sequence model).
 
@@ -65,7 +74,7 @@ def _subset(cfg, model_name, pieces, window, reverse_aug) -> Dataset | None:
     ``Subset.__getitems__`` hands the whole batch of indices to it at once."""
     if not pieces:
         return None
-    pairs = _pairs(cfg, model_name, [p[0] for p in pieces], window, reverse_aug)
+    pairs = _pairs(cfg, model_name, [p[0] for p in pieces], window, reverse_aug, corruption)
     n = len(pairs) // 2 if reverse_aug else len(pairs)
     index = []
     for seq, a, b in pieces:
@@ -80,10 +89,15 @@ def _subset(cfg, model_name, pieces, window, reverse_aug) -> Dataset | None:
 
 def make_datasets(cfg: Config, model_name: str, split: Split, window: int,
                   reverse_aug: bool, mirror_aug: bool = False) -> tuple[Dataset, Dataset | None]:
-    """Training pieces (reversed and mirrored too, if asked) and validation pieces (as they are)."""
-    from pco.augment import Mirrored
+    """Training pieces (reversed and mirrored too, if asked; a fraction from corrupted scans
+    under ``train.corruption_aug``) and validation pieces (clean, as they are)."""
+    from pco.augment import CorruptionMix, Mirrored
 
     train = _subset(cfg, model_name, split.train, window, reverse_aug)
+    if cfg.train.corruption_aug and train is not None:
+        versions = [_subset(cfg, model_name, split.train, window, reverse_aug, c)
+                    for c in corruptions_of(cfg)]
+        train = CorruptionMix(train, versions, cfg.train.corruption_fraction, cfg.train.seed)
     if mirror_aug and train is not None:
         train = Mirrored(train, encoding_of(model_name), cfg.encoding.grid_extent)
     return train, _subset(cfg, model_name, split.val, window, False)

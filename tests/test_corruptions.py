@@ -120,3 +120,26 @@ def test_beams_and_motion_say_what_they_need(drive):
         corrupt(scan, "motion", 1, seed=0)
     with pytest.raises(CorruptionError, match="divide"):
         corrupt(scan, "beams", 24, seed=0, sensor=SENSOR)
+
+
+def test_motion_distortion_is_the_inverse_of_the_interpolated_pose_of_each_column():
+    from pco.corruptions import motion_distortion
+    from pco.data.lidar import interpolate_poses
+    from pco.geometry import from_6dof
+
+    rng = np.random.default_rng(0)
+    scan = np.c_[rng.normal(0, 20, (500, 3)), np.zeros(500)].astype(np.float32)
+    motion = from_6dof(np.array([1.2, 0.1, 0.02, 0.01, 0.02, 0.08]))
+    tau = -np.arctan2(scan[:, 1], scan[:, 0]) / (2 * np.pi)
+    back = inverse(interpolate_poses(np.stack([np.eye(4), motion]), tau))
+    want = np.einsum("nij,nj->ni", back[:, :3, :3], scan[:, :3].astype(float)) + back[:, :3, 3]
+    np.testing.assert_allclose(motion_distortion(scan, motion)[:, :3], want, atol=1e-4)
+
+
+def test_parse_reads_the_names_it_writes():
+    from pco.corruptions import parse
+
+    for c in (Corruption("noise", 0.1), Corruption("beams", 16), Corruption("motion", 1)):
+        assert parse(c.name) == c
+    with pytest.raises(CorruptionError, match="kind-level"):
+        parse("noise")

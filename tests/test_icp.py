@@ -118,3 +118,47 @@ def test_kiss_icp_on_the_tiny_synthetic_drive(request):
     m = evaluate_icp(seq, lengths=(length / 4, length / 2), min_z=-1.4, progress=False)
     assert m["t_rel_m"] < 0.1 and m["r_rel_deg"] < 0.2
     assert m["n_segments"] > 0 and np.isfinite(m["t_err_pct"]) and m["t_err_pct"] < 20
+
+
+def uneven_drive():
+    """The street seen with uneven steps (0.5 to 3 m, turns of 0 to 4 deg): constant velocity
+    is the wrong guess at every frame."""
+    steps = np.array([[1.0, 0.0], [3.0, 4.0], [0.5, -2.0], [2.5, 0.0], [0.8, 3.0], [3.0, -3.0],
+                      [1.0, 0.0], [2.8, 2.0], [0.5, 0.0]])
+    gt = integrate(from_6dof(np.c_[steps[:, :1], np.zeros((len(steps), 4)),
+                                   np.radians(steps[:, 1:])]))
+    rng = np.random.default_rng(1)
+    boxes = street(rng)
+    scans = []
+    for T in gt:
+        world = np.concatenate([box_faces(rng, lo, hi, 1500) for lo, hi in boxes])
+        local = transform_points(inverse(T), world)
+        r = np.linalg.norm(local, axis=1)
+        local = local[(r > 1.0) & (r < 50.0)]
+        scans.append(np.c_[local, np.zeros(len(local))].astype(np.float32))
+    return scans, gt
+
+
+def _errors(gt, est):
+    rel_gt, rel_est = relative_poses(gt), relative_poses(est)
+    err = inverse(rel_gt) @ rel_est
+    return np.linalg.norm(err[:, :3, 3], axis=1)
+
+
+def test_a_ground_truth_guess_gives_kiss_icp_at_least_its_own_accuracy():
+    scans, gt = uneven_drive()
+    options = dict(voxel_size=1.0, max_range=50.0, progress=False)
+    own = _errors(gt, run_kiss_icp(scans, **options))
+    guided = _errors(gt, run_kiss_icp(scans, guesses=relative_poses(gt), **options))
+    assert guided.max() <= own.max() + 0.01 and guided.mean() <= own.mean() + 0.005
+    assert guided.max() < 0.05  # every frame registered within 5 cm
+    # the guess is what ICP starts from: one 8 m to the side ends in a wrong local minimum
+    wrong = relative_poses(gt).copy()
+    wrong[:, 1, 3] += 8.0
+    assert _errors(gt, run_kiss_icp(scans, guesses=wrong, **options)).min() > 1.0
+
+
+def test_guesses_of_the_wrong_shape_are_refused(street_drive):
+    scans, gt = street_drive
+    with pytest.raises(IcpError, match=r"guesses: shape \(3, 4, 4\)"):
+        run_kiss_icp(scans, guesses=np.tile(np.eye(4), (3, 1, 1)), progress=False)

@@ -39,10 +39,32 @@ def _config(voxel_size, max_range, min_range, threads):
     return cfg
 
 
+def guided_kiss_icp(config):
+    """A ``KissICP`` whose next initial guess can come from outside (a learned prior).
+
+    KISS-ICP guesses each scan's pose as ``last_pose @ last_delta``: the last motion
+    again (constant velocity). ``register_frame(frame, times, motion)`` first sets
+    ``last_delta`` to ``motion``, the relative pose from the last scan to this one that
+    another odometry predicts (DeepPCO's, notebook 07), so the guess becomes
+    ``last_pose @ motion``; KISS-ICP's own update then runs unchanged (its adaptive
+    threshold learns from how far ICP moved from this guess). ``motion=None`` keeps
+    the constant-velocity guess.
+    """
+    from kiss_icp.kiss_icp import KissICP
+
+    class GuidedKissICP(KissICP):
+        def register_frame(self, frame, timestamps, motion=None):
+            if motion is not None:
+                self.last_delta = np.asarray(motion, dtype=np.float64)
+            return super().register_frame(frame, timestamps)
+
+    return GuidedKissICP(config)
+
+
 def run_kiss_icp(sequence, voxel_size: float | None = None, max_range: float = 100.0,
                  min_range: float = 0.0, min_z: float | None = None,
                  correct_kitti_scan: bool = False, threads: int = 0, progress: bool = True,
-                 stats: dict | None = None) -> np.ndarray:
+                 stats: dict | None = None, guesses: np.ndarray | None = None) -> np.ndarray:
     """Run KISS-ICP over a sequence; return (N, 4, 4) Velodyne-frame poses, the first = I.
 
     ``sequence`` is a ``KittiOdometry`` or any list of (M, 3+) scans. ``voxel_size``
@@ -54,13 +76,21 @@ def run_kiss_icp(sequence, voxel_size: float | None = None, max_range: float = 1
     ICP towards standing still (the road is ~1.73 m below the sensor, so ``min_z=-1.4``
     removes it). ``threads`` 0 uses every core.
     Pass a dict as ``stats`` to receive ``seconds`` and ``frames_per_s`` (ICP only,
-    reading the scans excluded).
+    reading the scans excluded). ``guesses``: (N-1, 4, 4) relative poses, scan i-1 to
+    scan i, used as the initial guess of scan i instead of constant velocity
+    (``guided_kiss_icp``).
     """
-    from kiss_icp.kiss_icp import KissICP
     from kiss_icp.pybind import kiss_icp_pybind
 
-    odometry = KissICP(config=_config(voxel_size, max_range, min_range, threads))
+    odometry = guided_kiss_icp(_config(voxel_size, max_range, min_range, threads))
     n = len(sequence)
+    if guesses is not None:
+        guesses = np.asarray(guesses, dtype=np.float64)
+        if guesses.shape != (n - 1, 4, 4):
+            raise IcpError(f"guesses: shape {guesses.shape}, expected ({n - 1}, 4, 4): one "
+                           f"relative pose per pair of the {n} scans")
+        if not np.isfinite(guesses).all():
+            raise IcpError("guesses: hold NaN or inf")
     poses = np.empty((n, 4, 4))
     name = getattr(sequence, "sequence", "scans")
     bar = None
@@ -85,7 +115,8 @@ def run_kiss_icp(sequence, voxel_size: float | None = None, max_range: float = 1
         if correct_kitti_scan:
             xyz = np.asarray(
                 kiss_icp_pybind._correct_kitti_scan(kiss_icp_pybind._Vector3dVector(xyz)))
-        odometry.register_frame(xyz, no_times)
+        motion = guesses[i - 1] if guesses is not None and i > 0 else None
+        odometry.register_frame(xyz, no_times, motion)
         busy += time.perf_counter() - start
         poses[i] = odometry.last_pose
         if bar is not None:

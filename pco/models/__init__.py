@@ -38,6 +38,8 @@ _REGISTRY: dict[str, tuple[Callable[..., PoseModel], tuple[str, ...]]] = {
     "translation_subnet": (TranslationSubNet, ("dropout", "head", "width")),   # Table II
     "flownet_subnet": (FlowNetSubNet, ("dropout", "head", "width")),           # Table II
     "deeppco_single_branch": (_single_branch, ("dropout", "width")),           # Table III
+    # beyond the paper: DeepPCO trained on corrupted scans too (pco.config.MODEL_TRAINING)
+    "deeppco_augmented": (DeepPCO, ("dropout", "head", "width")),
     "two_stream": (TwoStream, ("dropout", "width")),                   # the baselines, Table I
     "resnet18": (ResNet18, ("width",)),
     "deepvo": (DeepVO, ("dropout", "hidden", "width")),
