@@ -126,6 +126,32 @@ class EvalConfig:
 
 
 @dataclass
+class PriorConfig:
+    """Notebook 07: DeepPCO's pose as KISS-ICP's initial guess, where constant velocity errs."""
+
+    sequences: list[str] = field(default_factory=lambda: ["10"])  # drives of the skip sweep
+    skips: list[int] = field(default_factory=lambda: [1, 2, 3, 4, 5])  # every k-th scan kept
+    scenarios: list[str] = field(default_factory=lambda: ["braking", "turns", "featureless"])
+    scenario_sequence: str = "10"  # each scenario changes this drive (pco.data.synthetic)
+    scenario_frames: int = 200
+    max_t_m: float = 0.5  # a frame whose relative pose errs more is a registration failure
+    max_r_deg: float = 2.0
+
+
+@dataclass
+class RobustnessConfig:
+    """Notebook 08: each method on corrupted test drives, one curve per corruption."""
+
+    sequences: list[str] = field(default_factory=lambda: ["04", "10"])
+    icp_frames: int = 0  # KISS-ICP on the first this many scans of each (0: all of them)
+    noise: list[float] = field(default_factory=lambda: [0.02, 0.05, 0.1, 0.2, 0.3])  # m
+    dropout: list[float] = field(default_factory=lambda: [0.3, 0.6, 0.8, 0.9])
+    beams: list[int] = field(default_factory=lambda: [32, 16])
+    fog: list[float] = field(default_factory=lambda: [80.0, 50.0, 30.0])  # m
+    motion: list[int] = field(default_factory=lambda: [1])
+
+
+@dataclass
 class Config:
     name: str = DEFAULT_PROFILE
     data: DataConfig = field(default_factory=DataConfig)
@@ -134,6 +160,8 @@ class Config:
     model: ModelConfig = field(default_factory=ModelConfig)
     train: TrainConfig = field(default_factory=TrainConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
+    prior: PriorConfig = field(default_factory=PriorConfig)
+    robustness: RobustnessConfig = field(default_factory=RobustnessConfig)
     # model name -> train settings that replace cfg.train's for that model (for_model)
     recipes: dict[str, dict[str, Any]] = field(default_factory=dict)
 
@@ -290,6 +318,22 @@ def for_model(cfg: Config, model_name: str) -> Config:
     out = copy.deepcopy(cfg)
     _merge(out.train, entry, f"recipes.{model_name}")
     _validate(out)
+    return out
+
+
+#: the sections a trained run does not depend on (how it is evaluated or studied)
+NOT_TRAINING = ("eval", "prior", "robustness")
+
+
+def training_identity(values: dict[str, Any]) -> dict[str, Any]:
+    """What decides a trained run, from a saved or current ``Config.to_dict()``: the
+    settings a newer pco added read at their defaults, the evaluation sections left out,
+    so a run stays found when only those change."""
+    cfg = Config()
+    _merge(cfg, {k: v for k, v in values.items() if k not in NOT_TRAINING}, "run config")
+    out = cfg.to_dict()
+    for key in NOT_TRAINING:
+        out.pop(key)
     return out
 
 

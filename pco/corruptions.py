@@ -17,6 +17,7 @@ points) sees the same corrupted data. All are vectorized and seeded: the same
 
 from __future__ import annotations
 
+import zlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -183,3 +184,38 @@ def corrupt(points: np.ndarray, kind: str, level: float, seed, motion=None,
     if motion is None:
         raise CorruptionError("corruption motion: needs the frame's motion (a 4x4 pose)")
     return motion_distortion(points, motion)
+
+
+def scan_seed(sequence: str, frame: int) -> list[int]:
+    """The seed of one scan's corruption: the same scan is corrupted the same way everywhere
+    (the encoded cache DeepPCO reads, the points KISS-ICP reads)."""
+    key = int(sequence) if str(sequence).isdigit() else zlib.crc32(str(sequence).encode())
+    return [key, int(frame), 7]
+
+
+class CorruptedSequence:
+    """A ``KittiOdometry`` whose scans come corrupted: ``len``, ``[i]``, ``poses`` as it has.
+
+    Motion distortion takes each scan's motion from the ground truth (to the next scan;
+    the last one from the scan before), so it needs the poses.
+    """
+
+    def __init__(self, sequence, corruption: Corruption, sensor=None):
+        if corruption.kind == "motion" and corruption.level and sequence.poses is None:
+            raise CorruptionError(f"sequence {sequence.sequence}: motion distortion needs "
+                                  "ground-truth poses")
+        self.base, self.corruption, self.sensor = sequence, corruption, sensor
+        self.sequence, self.poses, self.Tr = sequence.sequence, sequence.poses, sequence.Tr
+
+    def __len__(self) -> int:
+        return len(self.base)
+
+    def __getitem__(self, i: int) -> np.ndarray:
+        motion = None
+        if self.corruption.kind == "motion":
+            a, b = (i, i + 1) if i + 1 < len(self.base) else (i - 1, i)
+            motion = np.linalg.inv(self.poses[a]) @ self.poses[b]
+        frame = int(self.base.frames[i]) if hasattr(self.base, "frames") else i
+        return self.corruption.apply(self.base[i], scan_seed(self.sequence, frame),
+                                     motion=motion, sensor=self.sensor)
+

@@ -101,16 +101,14 @@ def _encode_chunk(root, sequence, encoding, enc_cfg, partial, start, stop, chunk
     """Pool task: encode scans [start, stop) straight into the partial memmap (each scan
     corrupted first when a corruption is given, seeded by its sequence and frame)."""
     seq = KittiOdometry(root, sequence)
+    scans = seq
+    if corruption is not None:
+        from pco.corruptions import CorruptedSequence
+
+        scans = CorruptedSequence(seq, corruption, sensor)
     out = np.load(partial, mmap_mode="r+")
     for i in range(start, stop):
-        points, seed = seq[i], _seed(seq.sequence, int(seq.frames[i]))
-        if corruption is not None:
-            motion = None
-            if corruption.kind == "motion":  # the motion through this scan's sweep
-                a, b = (i, i + 1) if i + 1 < len(seq) else (i - 1, i)
-                motion = inverse(seq.poses[a]) @ seq.poses[b]
-            points = corruption.apply(points, [*seed, 7], motion=motion, sensor=sensor)
-        out[i] = encode(encoding, points, enc_cfg, seed=seed)
+        out[i] = encode(encoding, scans[i], enc_cfg, seed=_seed(seq.sequence, int(seq.frames[i])))
     out.flush()
     del out
     return chunk_id
@@ -167,8 +165,6 @@ def _convert(cfg, encoding, ident, cache_dir: Path, stem: str, workers, progress
     t0 = time.perf_counter()
     bar = tqdm(total=n, initial=sum(b - a for c, (a, b) in enumerate(chunks) if c in done),
                desc=f"encode {stem}", unit="scan", disable=not progress)
-    if corruption is not None and corruption.kind == "motion" and seq.poses is None:
-        raise CacheError(f"sequence {seq.sequence}: motion distortion needs ground-truth poses")
     jobs = [(str(cfg.data_root), seq.sequence, encoding, cfg.encoding, str(partial), *chunks[c], c,
              corruption, cfg.sensor) for c in todo]
 

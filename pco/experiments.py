@@ -36,7 +36,7 @@ import numpy as np
 import torch
 import yaml
 
-from pco.config import Config, for_model
+from pco.config import Config, ConfigError, for_model, training_identity
 from pco.data.kitti import KittiOdometry
 from pco.geometry import relative_poses, to_6dof
 from pco.runs import load_model, read_metrics
@@ -64,7 +64,7 @@ def find_run(cfg: Config, model_name: str, runs_dir: Path | str | None = None
              ) -> tuple[Path | None, bool]:
     """The newest run of ``model_name`` trained with exactly ``cfg`` (in ``runs_dir``, default
     ``cfg.runs_dir``); and whether it finished."""
-    want = yaml.safe_load(yaml.safe_dump(cfg.to_dict()))  # the form config.yaml holds
+    want = training_identity(yaml.safe_load(yaml.safe_dump(cfg.to_dict())))  # as config.yaml
     runs_dir = Path(runs_dir) if runs_dir is not None else cfg.runs_dir
     runs = sorted(runs_dir.glob(f"*-{model_name}"), reverse=True) if runs_dir.is_dir() else []
     for run in runs:
@@ -72,8 +72,8 @@ def find_run(cfg: Config, model_name: str, runs_dir: Path | str | None = None
             continue  # latest-<model>: the folder it names is found by its own name
         try:
             meta = json.loads((run / "run.json").read_text())
-            same = yaml.safe_load((run / "config.yaml").read_text()) == want
-        except (OSError, ValueError, yaml.YAMLError):
+            same = training_identity(yaml.safe_load((run / "config.yaml").read_text())) == want
+        except (OSError, ValueError, yaml.YAMLError, ConfigError):
             continue  # a folder that is not a run (or one being written): not a match
         if meta.get("model") != model_name or not same or not (run / "checkpoint.pt").is_file():
             continue
@@ -205,25 +205,32 @@ def _training_lock(runs_dir: Path, model_name: str, verbose: bool):
 
 @torch.no_grad()
 def predict_sequence(model: torch.nn.Module, cfg: Config, model_name: str, sequence: str,
-                     batch_size: int = 64, head: int | None = None) -> np.ndarray:
+                     batch_size: int = 64, head: int | None = None, skip: int = 1,
+                     corruption=None) -> np.ndarray:
     """(N-1, 6) predicted relative poses of every consecutive pair of ``sequence``.
 
     A sequence model (DeepVO, window T) predicts non-overlapping windows of T pairs;
     the last window ends at the last pair, and only its new pairs are kept.
     ``head``: the full 6-DoF output of one sub-network (``model(x, heads=True)[head]``).
+    ``skip``: the drive with every skip-th scan kept, pairs (0, k), (k, 2k), ... (pair
+    models). ``corruption``: on scans corrupted first (``pco.corruptions``).
     """
     from pco.dataset import PairDataset, build_cache
     from pco.training_data import encoding_of, window_for
 
     window = window_for(model_name, cfg)
-    build_cache(cfg, encoding_of(model_name), [sequence], progress=False)  # reused if there
-    ds = PairDataset(cfg, [sequence], encoding_of(model_name), window=window)
+    if skip > 1 and window > 1:
+        raise ValueError(f"predict_sequence: skip {skip} needs a pair model, not {model_name}")
+    build_cache(cfg, encoding_of(model_name), [sequence], progress=False,
+                corruption=corruption)  # reused if there
+    ds = PairDataset(cfg, [sequence], encoding_of(model_name), window=window, skip=skip,
+                     corruption=corruption)
     device = next(model.parameters()).device
     model.eval()
     forward = model if head is None else (lambda x: model(x, heads=True)[head])
     n_pairs = len(ds.poses(sequence)) - 1
     if window == 1:
-        index = ds.indices(sequence)
+        index = ds.indices(sequence)[::skip]
         out = [forward(ds[index[i:i + batch_size]][0].to(device)).cpu()
                for i in range(0, len(index), batch_size)]
         return torch.cat(out).numpy().astype(np.float64)

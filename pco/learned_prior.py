@@ -1,0 +1,179 @@
+"""DeepPCO's pose as KISS-ICP's initial guess, where constant velocity errs (notebook 07).
+
+The paper leaves open whether the learned odometry helps a geometric one. KISS-ICP
+starts each registration from the last motion repeated; this study compares three
+odometries on the same scans:
+
+    deeppco             DeepPCO alone: its relative poses integrated
+    kiss-icp            KISS-ICP with its constant-velocity guess
+    kiss-icp + deeppco  KISS-ICP starting each scan from DeepPCO's relative pose
+                        (``pco.baselines.icp.guided_kiss_icp``)
+
+on the drives where the constant-velocity guess is wrong: a test drive with every
+k-th scan kept (``prior.skips``: larger, uneven motions), and the simulator's
+scenarios (``pco.data.synthetic.SCENARIOS``: hard braking, sharp turns at speed, a
+featureless stretch). Each gets the KITTI devkit t_err / r_err, the frames whose
+relative pose errs more than ``prior.max_t_m`` or ``prior.max_r_deg`` (registration
+failures) and frames per second. Results are cached beside the DeepPCO run.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pco.config import Config, work_root
+from pco.data.kitti import KittiOdometry
+from pco.geometry import from_6dof, inverse, relative_poses, rotation_angle
+
+METHODS = ("deeppco", "kiss-icp", "kiss-icp + deeppco")
+
+
+@dataclass(frozen=True)
+class Drive:
+    """One drive of the study: a sequence of a dataset, every ``skip``-th scan kept."""
+
+    name: str  # "10, every 3rd scan", "braking"
+    cfg: Config  # its data_root is where the scans are
+    sequence: str
+    skip: int = 1
+
+    @property
+    def key(self) -> str:
+        """A file-name-safe label."""
+        return f"{self.cfg.data_root.name}-{self.sequence}-skip{self.skip}"
+
+    def scans(self) -> KittiOdometry:
+        return KittiOdometry(self.cfg.data_root, self.sequence, frames=slice(None, None, self.skip))
+
+
+def scenario_root(cfg: Config, scenario: str) -> Path:
+    """Where the scenario drive of a profile is simulated: ``data/<scenario>-<profile>``."""
+    return work_root() / "data" / f"{scenario}-{cfg.name}"
+
+
+def drives(cfg: Config, progress: bool = False) -> list[Drive]:
+    """The study's drives: each ``prior.sequences`` drive at each skip, then each scenario
+    (simulated here if missing, with the profile's sensor and seed)."""
+    from pco.data.synthetic import simulate
+
+    out = [Drive(f"{seq}, every {_nth(k)} scan" if k > 1 else f"{seq}, every scan", cfg, seq, k)
+           for seq in cfg.prior.sequences for k in cfg.prior.skips]
+    for scenario in cfg.prior.scenarios:
+        root = scenario_root(cfg, scenario)
+        simulate(root, [cfg.prior.scenario_sequence], frames=cfg.prior.scenario_frames,
+                 sensor=cfg.sensor, seed=cfg.data.seed, scenario=scenario, progress=progress)
+        scfg = copy.deepcopy(cfg)
+        scfg.data.kitti_root, scfg.data.synthetic_root = None, str(root)
+        out.append(Drive(scenario, scfg, cfg.prior.scenario_sequence))
+    return out
+
+
+def _nth(k: int) -> str:
+    return f"{k}{'nd' if k == 2 else 'rd' if k == 3 else 'th'}"
+
+
+def frame_errors(gt_poses: np.ndarray, est_poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per frame: the translation (m) and rotation (deg) of inv(gt_rel) @ est_rel."""
+    err = inverse(relative_poses(gt_poses)) @ relative_poses(est_poses)
+    return np.linalg.norm(err[:, :3, 3], axis=1), np.degrees(rotation_angle(err))
+
+
+def failures(gt_poses, est_poses, max_t_m: float = 0.5, max_r_deg: float = 2.0) -> int:
+    """Frames whose relative pose errs more than ``max_t_m`` or ``max_r_deg``."""
+    t, r = frame_errors(gt_poses, est_poses)
+    return int(np.sum((t > max_t_m) | (r > max_r_deg)))
+
+
+def deeppco_motions(model, drive: Drive) -> tuple[np.ndarray, float]:
+    """DeepPCO's relative pose of each consecutive pair of the drive (as 4x4), and its
+    pairs per second (the forward passes on the encoded cache)."""
+    from pco.experiments import predict_sequence
+
+    predict_sequence(model, drive.cfg, "deeppco", drive.sequence, skip=drive.skip)  # cache
+    start = time.perf_counter()
+    pred = predict_sequence(model, drive.cfg, "deeppco", drive.sequence, skip=drive.skip)
+    return from_6dof(pred), len(pred) / (time.perf_counter() - start)
+
+
+def compare(cfg: Config, model, drive: Drive, progress: bool = False) -> dict:
+    """method -> metrics (t_err %, r_err deg/100 m, t_rel m, failures, fps) and poses."""
+    from pco.baselines.icp import run_kiss_icp
+    from pco.evaluate import evaluate_trajectory
+
+    scans = drive.scans()
+    gt = scans.poses
+    motions, model_fps = deeppco_motions(model, drive)
+    icp = dict(voxel_size=cfg.eval.icp_voxel_size, max_range=cfg.eval.icp_max_range,
+               progress=progress)
+    stats_cv, stats_guided = {}, {}
+    poses = {"deeppco": gt[0] @ _integrate(motions),
+             "kiss-icp": gt[0] @ run_kiss_icp(scans, stats=stats_cv, **icp),
+             "kiss-icp + deeppco": gt[0] @ run_kiss_icp(scans, stats=stats_guided,
+                                                       guesses=motions, **icp)}
+    fps = {"deeppco": model_fps, "kiss-icp": stats_cv["frames_per_s"],
+           # the guess costs one DeepPCO pass per frame on top of ICP
+           "kiss-icp + deeppco": 1.0 / (1.0 / stats_guided["frames_per_s"] + 1.0 / model_fps)}
+    out = {}
+    for method in METHODS:
+        m = evaluate_trajectory(gt, poses[method], Tr=scans.Tr, lengths=cfg.eval.segment_lengths)
+        out[method] = {"t_err_pct": m["t_err_pct"], "r_err_deg_per_100m": m["r_err_deg_per_100m"],
+                       "t_rel_m": m["t_rel_m"], "r_rel_deg": m["r_rel_deg"],
+                       "failures": failures(gt, poses[method], cfg.prior.max_t_m,
+                                            cfg.prior.max_r_deg),
+                       "frames": len(gt), "fps": fps[method], "poses": poses[method]}
+    return out
+
+
+def _integrate(motions: np.ndarray) -> np.ndarray:
+    poses = [np.eye(4)]
+    for m in motions:
+        poses.append(poses[-1] @ m)
+    return np.stack(poses)
+
+
+def study(cfg: Config, run_dir: Path, progress: bool = False) -> tuple[list[dict], dict]:
+    """Every drive of ``drives(cfg)``: (table rows, {drive name: {method: poses}}).
+
+    Each drive's result is kept in ``run_dir/prior/`` and reused while it is newer than
+    the run's weights and the drive's scans.
+    """
+    from pco.runs import load_model
+
+    folder = Path(run_dir) / "prior"
+    folder.mkdir(exist_ok=True)
+    model, rows, trajectories = None, [], {}
+    for drive in drives(cfg, progress=progress):
+        scans = drive.scans()
+        cached = folder / f"{drive.key}.json"
+        newer = max((Path(run_dir) / "best.pt").stat().st_mtime, scans.files[-1].stat().st_mtime)
+        if cached.is_file() and cached.stat().st_mtime >= newer:
+            result = json.loads(cached.read_text())
+            for method in METHODS:
+                result[method]["poses"] = np.asarray(result[method]["poses"])
+        else:
+            model = model or load_model(run_dir)
+            result = compare(cfg, model, drive, progress=progress)
+            _write_json(cached, {m: {**v, "poses": v["poses"].tolist()} for m, v in result.items()})
+        speed = np.linalg.norm(relative_poses(scans.poses)[:, :3, 3], axis=1)
+        trajectories[drive.name] = {m: result[m]["poses"] for m in METHODS}
+        trajectories[drive.name]["ground truth"] = scans.poses
+        for method in METHODS:
+            r = result[method]
+            rows.append({"drive": drive.name, "skip": drive.skip,
+                         "m/frame": float(speed.mean()), "method": method,
+                         **{k: r[k] for k in ("t_err_pct", "r_err_deg_per_100m", "t_rel_m",
+                                              "r_rel_deg", "failures", "frames", "fps")}})
+    return rows, trajectories
+
+
+def _write_json(path: Path, data: dict) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(data, default=float))
+    os.replace(tmp, path)
