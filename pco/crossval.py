@@ -98,7 +98,7 @@ def cross_validate(cfg: Config, model_name: str, k: int, grid: dict[str, list] |
     candidates = settings(grid or {})
     cfgs = [with_overrides(cfg, s) for s in candidates]  # bad values fail before any training
     dist_.setup(fit_options.get("device"))  # under torchrun: join the group before encoding
-    dist_.run_on_rank0(prepare_data, cfg, model_name, sequences)
+    dist_.run_on_rank0(prepare_data, cfg, model_name, sequences, fit_options.get("progress"))
     folds = kfold_splits(sample_counts(cfg, model_name, sequences, window), k)
     rank0 = _rank() == 0
     cv_dir = new_run_dir(runs_dir or cfg.runs_dir, f"{model_name}-cv{k}") if rank0 else None

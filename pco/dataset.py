@@ -21,12 +21,10 @@ written is ever taken as complete.
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import json
 import multiprocessing
 import os
-import sys
 import time
 import zlib
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -35,10 +33,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from pco.config import Config, ConfigError, load_config, parse_sequences
-from pco.data.kitti import KittiError, KittiOdometry
+from pco.config import Config, parse_sequences
+from pco.data.kitti import KittiOdometry
 from pco.encodings import ENCODINGS, encode, output_spec
 from pco.geometry import inverse, to_6dof
+from pco.progress import show_progress
 
 CACHE_VERSION = 1  # bump when the file layout or an encoding's meaning changes
 CHUNK = 64  # scans per pool task: a few seconds of work, a fine grain for resuming
@@ -103,11 +102,13 @@ def _encode_chunk(root, sequence, encoding, enc_cfg, partial, start, stop, chunk
 
 
 def build_cache(cfg: Config, encoding: str = "panoramic", sequences=None, *, workers=None,
-                progress: bool = False, cache_dir=None, chunk: int = CHUNK) -> dict[str, Path]:
+                progress: bool | None = None, cache_dir=None, chunk: int = CHUNK
+                ) -> dict[str, Path]:
     """Encode each sequence once (or reuse its complete cache); {sequence: .npy path}.
 
     ``sequences`` defaults to ``cfg.data.sequences``; ``workers`` to every core (1 runs
-    in this process); ``cache_dir`` to ``cfg.cache_dir``.
+    in this process); ``cache_dir`` to ``cfg.cache_dir``; ``progress`` (a bar per
+    sequence encoded) to a terminal or Jupyter (``pco.progress``).
     """
     cache_dir = Path(cache_dir or cfg.cache_dir)
     cache_dir.mkdir(parents=True, exist_ok=True)
@@ -147,7 +148,7 @@ def _convert(cfg, encoding, ident, cache_dir: Path, stem: str, workers, progress
     todo = [c for c in range(len(chunks)) if c not in done]
     t0 = time.perf_counter()
     bar = tqdm(total=n, initial=sum(b - a for c, (a, b) in enumerate(chunks) if c in done),
-               desc=f"encode {stem}", unit="scan", disable=not progress)
+               desc=f"encode {stem}", unit="scan", disable=not show_progress(progress))
     jobs = [(str(cfg.data_root), seq.sequence, encoding, cfg.encoding, str(partial), *chunks[c], c)
             for c in todo]
 
@@ -340,37 +341,3 @@ class PairDataset(torch.utils.data.Dataset):
     def indices(self, sequence) -> np.ndarray:
         """Dataset indices of the forward items of ``sequence`` (predict these in order)."""
         return np.flatnonzero(self._items[:, 0] == self._k(sequence))
-
-
-def cli(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m pco convert", description=(
-        "Encode sequences once into the encoded cache (resumes an interrupted run)."))
-    ap.add_argument("--encoding", default="panoramic", choices=[*ENCODINGS, "all"])
-    ap.add_argument("--sequences", help="e.g. 00-10 or 00,04 (default: the profile's)")
-    ap.add_argument("--profile", help="tiny | quick | paper | a .yaml (default PCO_PROFILE)")
-    ap.add_argument("--workers", type=int, help="processes (default: every core)")
-    args = ap.parse_args(argv)
-    try:
-        cfg = load_config(args.profile)
-        sequences = parse_sequences(args.sequences) if args.sequences else cfg.data.sequences
-        from pco.data import ensure_dataset
-
-        ensure_dataset(cfg, progress=True)
-        for encoding in ENCODINGS if args.encoding == "all" else [args.encoding]:
-            stems = {s: cache_stem(cfg, encoding, s)[0] for s in sequences}
-            fresh = {s for s, st in stems.items() if not (cfg.cache_dir / f"{st}.json").is_file()}
-            t0 = time.perf_counter()
-            paths = build_cache(cfg, encoding, sequences, workers=args.workers, progress=True)
-            metas = {s: json.loads(p.with_suffix(".json").read_text()) for s, p in paths.items()}
-            new = sum(metas[s]["encoded_scans"] for s in fresh)
-            seconds = time.perf_counter() - t0
-            size = sum(p.stat().st_size for p in paths.values()) / 2**20
-            print(f"{encoding}: {sum(m['shape'][0] for m in metas.values())} scans of "
-                  f"{len(paths)} sequences in {cfg.cache_dir} ({size:.1f} MiB); "
-                  f"{new} encoded now in {seconds:.1f} s"
-                  + (f" ({new / seconds:.1f} scans/s)" if new else " (all reused)"))
-    except (ConfigError, KittiError, CacheError) as exc:
-        print(f"pco convert: {exc}", file=sys.stderr)
-        return 2
-    return 0
-

@@ -3,7 +3,8 @@
 Three views of one test sequence, all computed from Velodyne-frame poses:
 
 - ``relative_rmse``: Table I's ``t_rel`` (m) and ``r_rel`` (deg), the RMSE of the
-  per-pair 6-DoF prediction against the ground truth (Section V-B, "RMSE");
+  per-pair 6-DoF prediction against the ground truth (Section V-B, "RMSE"), and the
+  Euclidean translation RMSE ``t_rmse_m`` (m) beside ``t_rel``;
 - ``kitti_metrics``: the KITTI odometry benchmark's drift over 100..800 m
   segments (the devkit's ``evaluate_odometry.cpp``), the paper's comparison
   with LOAM in Section V-C (t_err in %, r_err in deg/m);
@@ -83,9 +84,14 @@ def relative_rmse(gt_rel_6dof, est_rel_6dof) -> dict[str, float]:
         r_rel = sqrt( mean_{i, k in ex,ey,ez} (e_est[i, k] - e_gt[i, k])^2 ) * 180/pi (deg)
 
     i.e. the RMSE of the Euclidean error divided by sqrt(3). Euler differences are wrapped.
+    Beside them, ``t_rmse_m``: the Euclidean translation RMSE, the error in metres of a
+    whole step (not in the paper; ``t_rel`` stays the number comparable with it),
+
+        t_rmse = sqrt( mean_i ||t_est[i] - t_gt[i]||^2 ) = sqrt(3) t_rel              (m)
     """
     err = per_frame_errors(gt_rel_6dof, est_rel_6dof)
-    return {"t_rel_m": float(np.sqrt(np.mean(err["t_err_m"] ** 2) / 3.0)),
+    squared = np.mean(err["t_err_m"] ** 2)
+    return {"t_rel_m": float(np.sqrt(squared / 3.0)), "t_rmse_m": float(np.sqrt(squared)),
             "r_rel_deg": float(np.sqrt(np.mean(err["r_err_deg"] ** 2) / 3.0))}
 
 
@@ -267,8 +273,8 @@ def evaluate_predictions(gt_poses, pred_rel_6dof, Tr=None, lengths=KITTI_LENGTHS
                          align: bool = False) -> dict:
     """All metrics of one test sequence from a model's (N-1, 6) per-pair predictions.
 
-    Keys: ``t_rel_m``, ``r_rel_deg`` (Table I), ``t_err_pct``, ``r_err_deg_per_100m``,
-    ``r_err_deg_per_m``, ``n_segments``, ``kitti_frame`` (KITTI metric), ``ate_rmse_m``,
+    Keys: ``t_rel_m``, ``r_rel_deg`` (Table I), ``t_rmse_m`` (Euclidean), ``t_err_pct``,
+    ``r_err_deg_per_100m``, ``r_err_deg_per_m``, ``n_segments``, ``kitti_frame`` (KITTI metric), ``ate_rmse_m``,
     ``rpe_t_rmse_m``, ``rpe_r_rmse_deg`` (evo), and ``poses``: the integrated (N, 4, 4)
     Velodyne-frame trajectory, started at the ground truth's first pose.
     """

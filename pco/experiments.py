@@ -256,7 +256,7 @@ def evaluate_run(cfg: Config, model_name: str, run_dir: Path, sequences=None) ->
     for seq in sequences or cfg.data.test:
         cached = Path(run_dir) / f"eval-{seq}{suffix}.json"
         newer = max((Path(run_dir) / "best.pt").stat().st_mtime, data_mtime(cfg, [seq]))
-        if cached.is_file() and cached.stat().st_mtime >= newer:  # else weights or data changed
+        if _fresh_cache(cached, newer):  # else weights or data changed, or a metric is new
             results[seq] = json.loads(cached.read_text())
             results[seq]["poses"] = _read_velodyne_poses(
                 Path(run_dir) / f"pred-{seq}{suffix}.txt", cfg, seq)
@@ -270,6 +270,17 @@ def evaluate_run(cfg: Config, model_name: str, run_dir: Path, sequences=None) ->
         _write_json(cached, {k: v for k, v in metrics.items() if k != "poses"})
         results[seq] = metrics
     return results
+
+
+#: every metric a cached evaluation must hold (a cache written before one was added is redone)
+CACHED_METRICS = ("t_rel_m", "t_rmse_m", "r_rel_deg")
+
+
+def _fresh_cache(path: Path, newer_than: float) -> bool:
+    """``path`` exists, is no older than ``newer_than`` (mtime) and holds ``CACHED_METRICS``."""
+    if not path.is_file() or path.stat().st_mtime < newer_than:
+        return False
+    return all(k in json.loads(path.read_text()) for k in CACHED_METRICS)
 
 
 def _read_velodyne_poses(path: Path, cfg: Config, seq: str) -> np.ndarray:
@@ -321,7 +332,7 @@ def evaluate_validation(cfg: Config, model_name: str, run_dir: Path) -> dict:
     trained = meta.get("model", model_name)
     head = SUBNETWORKS.get(model_name) if trained == "deeppco" else None
     cached = Path(run_dir) / f"eval-{VALIDATION}{'' if head is None else '-' + model_name}.json"
-    if cached.is_file() and cached.stat().st_mtime >= (Path(run_dir) / "best.pt").stat().st_mtime:
+    if _fresh_cache(cached, (Path(run_dir) / "best.pt").stat().st_mtime):
         return json.loads(cached.read_text())
     pieces = Split.from_dict(meta["split"]).val
     if not pieces:
@@ -399,3 +410,22 @@ def model_results(cfg: Config, models, seeds=(None,), verbose: bool = True) -> d
             run = trained_run(scfg, name, verbose=verbose)
             out[name].append(evaluate_run(scfg, name, run))
     return out
+
+
+#: the row names of the baselines beside a run (``run_with_baselines``)
+MEAN_MOTION = "mean motion"
+ICP = "KISS-ICP"
+
+
+def run_with_baselines(cfg: Config, model_name: str, run_dir: Path, sequences,
+                       icp: bool = False) -> dict:
+    """row name -> sequence -> metrics: the run, the mean-motion predictor (and KISS-ICP).
+
+    The mean-motion predictor is the floor a model must beat; KISS-ICP the conventional
+    baseline (what ``python -m pco evaluate`` prints).
+    """
+    results = {model_name: evaluate_run(cfg, model_name, run_dir, sequences=sequences),
+               MEAN_MOTION: mean_motion_results(cfg, sequences=sequences)}
+    if icp:
+        results[ICP] = icp_results(cfg, sequences=sequences)
+    return results

@@ -15,7 +15,6 @@ runs in a fresh kernel with the chosen profile, exactly as a reader would run it
 
 from __future__ import annotations
 
-import argparse
 import copy
 import os
 import sys
@@ -143,17 +142,17 @@ def write_tables(cfg, out: Path, results: dict, table2: dict, icp: dict, mean_mo
     """
     from pco import paper
     from pco.ablations import mean_results
-    from pco.tables import metrics_table, write_table
+    from pco.tables import metrics_table, table_i, write_table
 
     label = lambda r: {paper.DISPLAY.get(k, k): v for k, v in r.items()}  # noqa: E731
     n_seeds = len(table2["deeppco"])
     seeds_label = f"DeepPCO, mean of {n_seeds} seeds"
-    every = ("t_rel_m", "r_rel_deg", "t_err_pct", "r_err_deg_per_100m", "r_err_deg_per_m",
+    every = ("t_rel_m", "t_rmse_m", "r_rel_deg", "t_err_pct", "r_err_deg_per_100m", "r_err_deg_per_m",
              "n_segments")
     mean_deeppco = mean_results({"deeppco": table2["deeppco"]}, cfg.data.test, every)["deeppco"]
     tables = {
-        "table_i": metrics_table({**label(results), seeds_label: mean_deeppco,
-                                  **label({"mean_motion": mean_motion})}),
+        "table_i": table_i({**label(results), seeds_label: mean_deeppco,
+                            **label({"mean_motion": mean_motion})}),
         "table_i_paper": metrics_table(label(paper.TABLE_I)),
         "table_ii": metrics_table(label(mean_results(
             {m: table2[m] for m in ("translation_subnet", "flownet_subnet")}))),
@@ -192,18 +191,21 @@ def validation_table(validation: dict, seeds_label: str):
 
     from pco import paper
     from pco.ablations import mean_results
+    from pco.tables import TABLE_I
 
     floor = validation["mean_motion"][0]["val"]["t_rel_m"]
     rows = {}
     for model, per_seed in validation.items():
         if model == "deeppco":
             rows["DeepPCO"] = per_seed[0]["val"]
-            rows[seeds_label] = mean_results({"m": per_seed})["m"]["val"]
+            rows[seeds_label] = mean_results({"m": per_seed}, metrics=TABLE_I)["m"]["val"]
         else:
             label = paper.DISPLAY.get(model, model)
             rows[label if len(per_seed) == 1 else f"{label}, mean of {len(per_seed)} seeds"] = (
-                mean_results({"m": per_seed})["m"]["val"])
-    df = pd.DataFrame({name: {"val: t_rel (m)": r["t_rel_m"], "val: r_rel (deg)": r["r_rel_deg"],
+                mean_results({"m": per_seed}, metrics=TABLE_I)["m"]["val"])
+    df = pd.DataFrame({name: {"val: t_rel (m)": r["t_rel_m"],
+                              "val: t RMSE Euclidean (m)": r["t_rmse_m"],
+                              "val: r_rel (deg)": r["r_rel_deg"],
                               "t_rel vs mean motion (%)": 100.0 * (r["t_rel_m"] / floor - 1.0)}
                        for name, r in rows.items()}).T
     df.index.name = "model"
@@ -326,7 +328,8 @@ def write_report(cfg, out: Path, tables: dict, minutes: float, device: str) -> P
         f"total {minutes:.1f} min. Generated {datetime.now():%Y-%m-%d %H:%M}.",
         "", "Orientation errors in deg (see `pco/paper.py` for how the paper's unit is read). "
         "t_rel is the RMSE over the frames and the three axes (the Euclidean RMSE / sqrt(3)), "
-        "r_rel the same over the three Euler angles.", "",
+        "r_rel the same over the three Euler angles; beside t_rel, the Euclidean translation "
+        "RMSE (m) of each step, which the paper does not report.", "",
         "## What each model was trained with", "", recipes_markdown(cfg), "",
     ]
     if "table_i_validation" in tables:
@@ -539,33 +542,3 @@ def reproduce(profile: str | None = None, kitti_root: str | None = None, fresh: 
     for name in ("table_i",):
         print(f"\n{tables[name].to_markdown(floatfmt='.4f')}")
     return out
-
-
-def cli(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="python -m pco reproduce",
-        description="Every table and figure of the paper: data, caches, training, evaluation, "
-                    "notebooks, REPORT.md in results/<timestamp>/ (+ results/latest).")
-    parser.add_argument("--profile", default=None, help="tiny | quick | paper (default: PCO_PROFILE or quick)")
-    parser.add_argument("--kitti-root", default=None, help="real KITTI odometry (holds sequences/ and poses/)")
-    parser.add_argument("--fresh", action="store_true", help="drop cached encodings and runs first")
-    parser.add_argument("--no-notebooks", action="store_true", help="skip executing the notebooks")
-    parser.add_argument("--results-dir", default=None, help="where results/<timestamp>/ goes")
-    parser.add_argument("--dry-run", action="store_true",
-                        help="print the plan (trainings, time, disk, device) and stop")
-    parser.add_argument("--yes", action="store_true",
-                        help="do not ask before a run over an hour or 5 GB")
-    parser.add_argument("--publish", metavar="DIR", default=None,
-                        help="also copy the report, tables and figures to DIR (e.g. "
-                             "docs/results/quick) and rewrite the README's results block")
-    args = parser.parse_args(argv)
-    from pco.plan import PlanError
-
-    try:
-        reproduce(args.profile, args.kitti_root, args.fresh, notebooks=not args.no_notebooks,
-                  results_dir=args.results_dir, dry_run=args.dry_run, yes=args.yes,
-                  publish_to=args.publish)
-    except PlanError as exc:
-        print(f"pco reproduce: {exc}", file=sys.stderr)
-        return 2
-    return 0

@@ -20,7 +20,7 @@ class TableError(ValueError):
 
 #: column header, with its unit, of each metric key
 HEADERS = {
-    "t_rel_m": "t_rel (m)", "r_rel_deg": "r_rel (deg)",
+    "t_rel_m": "t_rel (m)", "t_rmse_m": "t RMSE Euclidean (m)", "r_rel_deg": "r_rel (deg)",
     "t_err_pct": "t_err (%)", "r_err_deg_per_100m": "r_err (deg/100 m)",
     "r_err_deg_per_m": "r_err (deg/m)", "n_segments": "segments (count)",
     "ate_rmse_m": "ATE RMSE (m)", "rpe_t_rmse_m": "RPE t RMSE (m)",
@@ -48,9 +48,20 @@ def metrics_table(results: dict, metrics=("t_rel_m", "r_rel_deg")):
     return df
 
 
+#: Table I's metrics: the paper's t_rel and r_rel, and the Euclidean translation RMSE beside t_rel
+TABLE_I = ("t_rel_m", "t_rmse_m", "r_rel_deg")
+
+
 def table_i(results: dict):
-    """The paper's Table I (t_rel in m, r_rel in deg per test sequence)."""
-    return metrics_table(results, ("t_rel_m", "r_rel_deg"))
+    """The paper's Table I (t_rel in m, r_rel in deg per test sequence).
+
+    t_rel is the RMSE over the frames and the three axes (the Euclidean RMSE / sqrt(3)),
+    r_rel the same over the three Euler angles, in deg (``pco.paper`` says why). Results
+    that hold the Euclidean translation RMSE (``t_rmse_m``, ours) also get that column
+    beside t_rel; the paper's numbers do not.
+    """
+    euclidean = any("t_rmse_m" in m for per_seq in results.values() for m in per_seq.values())
+    return metrics_table(results, TABLE_I if euclidean else ("t_rel_m", "r_rel_deg"))
 
 
 def write_table(df, path_stem, floatfmt: str = ".4f") -> tuple[Path, Path]:
@@ -64,3 +75,30 @@ def write_table(df, path_stem, floatfmt: str = ".4f") -> tuple[Path, Path]:
         tmp.write_text(text)
         os.replace(tmp, path)
     return paths
+
+
+#: the tables of one evaluated run (``python -m pco evaluate``): title -> metric keys
+EVALUATION_TABLES = {
+    "Table I: per-frame relative pose RMSE": TABLE_I,
+    "KITTI odometry metric": ("t_err_pct", "r_err_deg_per_100m", "r_err_deg_per_m", "n_segments"),
+    "ATE / RPE (evo)": ("ate_rmse_m", "rpe_t_rmse_m", "rpe_r_rmse_deg"),
+}
+
+
+def evaluation_tables(results: dict, tables: dict = EVALUATION_TABLES) -> str:
+    """Markdown tables, one row per (sequence, model), units in headers, a title above each.
+
+    ``results`` maps row name -> sequence -> metrics dict; missing entries become NaN.
+    """
+    import pandas as pd
+
+    sequences = sorted({seq for per_seq in results.values() for seq in per_seq})
+    index = pd.MultiIndex.from_tuples([(seq, name) for seq in sequences for name in results],
+                                      names=["sequence", "model"])
+    blocks = []
+    for title, metrics in tables.items():
+        rows = [[results[name].get(seq, {}).get(m, float("nan")) for m in metrics]
+                for seq, name in index]
+        df = pd.DataFrame(rows, index=index, columns=[HEADERS[m] for m in metrics])
+        blocks.append(f"{title}\n{df.reset_index().to_markdown(index=False, floatfmt='.4g')}")
+    return "\n\n".join(blocks)

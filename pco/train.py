@@ -41,7 +41,6 @@ on two cores slowed training ~15x in a prototype).
 from __future__ import annotations
 
 import math
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -53,13 +52,14 @@ from torch.utils.data import DataLoader, DistributedSampler
 
 from pco import distributed as dist_
 from pco.config import Config, for_model
+from pco.progress import show_progress
 from pco.runs import (TrainError, append_metrics, atomic_save, capture_rng, link_latest,
                       load_checkpoint, load_model, new_run_dir, read_metrics, restore_rng,
                       rewrite_metrics, seed_all, write_json, write_yaml)
 from pco.splits import Split, tail_split
 from pco.training_data import make_datasets, prepare_data, sample_counts, window_for
 
-__all__ = ["Run", "TrainError", "cli", "evaluate_loss", "fit", "load_model", "pose_loss",
+__all__ = ["Run", "TrainError", "evaluate_loss", "fit", "load_model", "pose_loss",
            "mixed_precision", "precision_name", "read_metrics", "train_one_epoch"]
 
 
@@ -186,7 +186,7 @@ def fit(cfg: Config, model_name: str, *, runs_dir: Path | str | None = None,
     seed_all(t.seed + rank)
     sequences = list(train_sequences or cfg.data.train)
     window = window_for(model_name, cfg, window)
-    dist_.run_on_rank0(prepare_data, cfg, model_name, sequences)  # encode first, then train
+    dist_.run_on_rank0(prepare_data, cfg, model_name, sequences, progress)  # encode, then train
     if split is None:
         split = tail_split(sample_counts(cfg, model_name, sequences, window), t.val_fraction)
     leaks = sorted({p[0] for p in split.val} & set(cfg.data.test))
@@ -261,7 +261,7 @@ def fit(cfg: Config, model_name: str, *, runs_dir: Path | str | None = None,
                         num_workers=t.num_workers, pin_memory=dev.type == "cuda",
                         persistent_workers=t.num_workers > 0)
     # bars on a terminal and in Jupyter (tqdm.auto draws a widget there), not in logs
-    show = (_interactive() if progress is None else progress) and rank == 0
+    show = show_progress(progress) and rank == 0
     from tqdm.auto import tqdm
 
     for epoch in range(start_epoch, t.epochs):
@@ -316,11 +316,6 @@ def fit(cfg: Config, model_name: str, *, runs_dir: Path | str | None = None,
     return Run(dir=run_dir if rank == 0 else None, model_name=model_name, model=model,
                history=history, best_epoch=best_epoch, best_val=best_val,
                input_shape=input_shape, split=split, replica_max_diff=diff)
-
-
-def _interactive() -> bool:
-    """A terminal or a Jupyter kernel: where a progress bar is read, not logged."""
-    return sys.stderr.isatty() or "ipykernel" in sys.modules
 
 
 def mixed_precision(device: torch.device, model: nn.Module | None = None
@@ -398,10 +393,3 @@ def _print_epoch(r: dict, epochs: int) -> None:
     print(f"epoch {r['epoch']}/{epochs}  train {r['train_loss']:.4f}{val}  lr {r['lr']:.2e}"
           f"  {r['samples_per_s']:.0f} samples/s  {r['seconds']:.1f} s"
           f"{'  *best' if r['best'] else ''}", flush=True)
-
-
-def cli(argv: list[str] | None = None) -> int:
-    """``python -m pco train ...`` (the options: ``pco.train_cli``)."""
-    from pco.train_cli import main
-
-    return main(argv)

@@ -33,13 +33,17 @@ def encoding_of(model_name: str) -> str:
     return ENCODING[model_name]
 
 
-def prepare_data(cfg: Config, model_name: str, sequences: list[str]) -> None:
-    """The KITTI-layout dataset (synthetic generated if missing) and its encoded cache."""
+def prepare_data(cfg: Config, model_name: str, sequences: list[str],
+                 progress: bool | None = None) -> None:
+    """The KITTI-layout dataset (synthetic generated if missing) and its encoded cache.
+
+    ``progress``: bars while simulating and encoding (default: on a terminal or in Jupyter).
+    """
     from pco.data import ensure_dataset
     from pco.dataset import build_cache
 
-    ensure_dataset(cfg, progress=False)
-    build_cache(cfg, encoding_of(model_name), sequences)
+    ensure_dataset(cfg, progress=progress)
+    build_cache(cfg, encoding_of(model_name), sequences, progress=progress)
 
 
 def _pairs(cfg: Config, model_name: str, sequences: list[str], window: int,

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import pco.dataset as dataset
+from pco.cli.convert import main as convert
 from pco.config import Config, load_config
 from pco.data.kitti import KittiOdometry, velodyne_to_camera, write_calib, write_poses, write_scan
 from pco.dataset import CacheError, PairDataset, build_cache, open_cache
@@ -56,6 +57,31 @@ def test_cache_holds_every_scan_encoded_and_the_poses(cfg, tmp_path):
         np.testing.assert_array_equal(data[i], panoramic(seq[i], cfg=cfg.encoding))
     np.testing.assert_allclose(poses, seq.poses)
     assert sorted(paths) == ["00", "04"] and not list(tmp_path.glob(".*"))  # no leftovers
+
+
+@pytest.mark.parametrize("jupyter, progress, shown", [
+    (True, None, True), (False, None, False), (True, False, False), (False, True, True)])
+def test_encoding_shows_its_bar_in_jupyter_not_in_a_log(cfg, tmp_path, monkeypatch, jupyter,
+                                                       progress, shown):
+    import sys
+
+    import tqdm.auto
+
+    bars = []
+
+    class Bar(tqdm.auto.tqdm):
+        def __init__(self, *args, **kwargs):
+            bars.append(kwargs)
+            super().__init__(*args, **{**kwargs, "disable": True})
+
+    monkeypatch.setattr(tqdm.auto, "tqdm", Bar)
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: False, raising=False)  # a log, not a tty
+    if jupyter:  # what a notebook's kernel has imported
+        monkeypatch.setitem(sys.modules, "ipykernel", sys.modules.get("ipykernel") or object())
+    else:
+        monkeypatch.delitem(sys.modules, "ipykernel", raising=False)
+    build_cache(cfg, "panoramic", ["04"], workers=1, cache_dir=tmp_path, progress=progress)
+    assert [b["disable"] for b in bars] == [not shown] and bars[0]["total"] == SCANS["04"]
 
 
 def test_a_changed_parameter_or_source_never_reuses_a_stale_cache(cfg, tmp_path, fake_root):
@@ -164,10 +190,10 @@ def test_windows_of_consecutive_pairs_and_3d_encodings(cfg, tmp_path):
 def test_convert_command_line(cfg, fake_root, tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(Config, "cache_dir", property(lambda self: tmp_path))
     monkeypatch.setenv("PCO_KITTI_ROOT", str(fake_root))
-    assert dataset.cli(["--encoding", "panoramic", "--sequences", "04,10", "--profile", "tiny",
+    assert convert(["--encoding", "panoramic", "--sequences", "04,10", "--profile", "tiny",
                         "--workers", "1"]) == 0
     assert "15 scans of 2 sequences" in capsys.readouterr().out
-    assert dataset.cli(["--sequences", "04", "--profile", "tiny"]) == 0
+    assert convert(["--sequences", "04", "--profile", "tiny"]) == 0
     assert "all reused" in capsys.readouterr().out
-    assert dataset.cli(["--sequences", "07", "--profile", "tiny"]) == 2
+    assert convert(["--sequences", "07", "--profile", "tiny"]) == 2
     assert "sequence 07" in capsys.readouterr().err

@@ -156,6 +156,52 @@ def test_relative_rmse_by_hand():
     np.testing.assert_allclose(err["r_err_deg"], [1.0, 2.0])
 
 
+def test_euclidean_translation_rmse_beside_t_rel_by_hand():
+    gt = np.array([[1.0, 0.0, 0.0, 0, 0, 0], [1.2, 0.1, 0.0, 0, 0, 0.01],
+                   [0.9, -0.1, 0.05, 0, 0, 0]])
+    est = gt + np.array([[0.3, 0.0, -0.4, 0, 0, 0], [0.0, 0.2, 0.0, 0, 0, 0],
+                         [-0.1, 0.1, 0.1, 0, 0, 0]])
+    r = ev.relative_rmse(gt, est)
+    # per frame ||t_est - t_gt||^2: 0.09 + 0.16, 0.04, 0.01 + 0.01 + 0.01
+    squared = [0.25, 0.04, 0.03]
+    assert r["t_rmse_m"] == pytest.approx(np.sqrt(np.mean(squared)))
+    # t_rel (the paper's) is unchanged: the mean over frames and the three axes
+    assert r["t_rel_m"] == pytest.approx(np.sqrt(sum(squared) / 9))
+    assert r["t_rmse_m"] == pytest.approx(np.sqrt(3) * r["t_rel_m"])
+
+
+def test_table_i_csv_holds_the_euclidean_rmse_beside_t_rel(tmp_path):
+    import pandas as pd
+
+    gt = np.zeros((2, 6))
+    est = np.array([[0.3, 0.4, 0.0, 0, 0, np.radians(1.0)], [0.0, 0.0, 1.2, 0, 0, 0]])
+    ours = {"deeppco": {"04": ev.relative_rmse(gt, est)}}
+    _, csv = ev.write_table(ev.table_i(ours), tmp_path / "table_i")
+    df = pd.read_csv(csv, index_col=0)
+    assert list(df.columns) == ["04: t_rel (m)", "04: t RMSE Euclidean (m)", "04: r_rel (deg)"]
+    row = df.loc["deeppco"]
+    assert row["04: t RMSE Euclidean (m)"] == pytest.approx(np.sqrt((0.25 + 1.44) / 2))
+    assert row["04: t_rel (m)"] == pytest.approx(np.sqrt((0.25 + 1.44) / 6))
+    # the paper reports t_rel and r_rel only: its table gets no column of NaN
+    from pco import paper
+
+    assert not any("Euclidean" in c for c in ev.table_i(paper.TABLE_I).columns)
+
+
+def test_an_evaluation_cache_without_a_metric_is_redone(tmp_path):
+    import json
+
+    from pco.experiments import _fresh_cache
+
+    path = tmp_path / "eval-04.json"
+    path.write_text(json.dumps({"t_rel_m": 0.1, "r_rel_deg": 0.2}))  # written before t_rmse_m
+    assert not _fresh_cache(path, 0.0)
+    path.write_text(json.dumps({"t_rel_m": 0.1, "t_rmse_m": 0.17, "r_rel_deg": 0.2}))
+    assert _fresh_cache(path, 0.0)
+    assert not _fresh_cache(path, path.stat().st_mtime + 1)  # older than the weights
+    assert not _fresh_cache(tmp_path / "eval-10.json", 0.0)
+
+
 def test_relative_rmse_wraps_euler_differences():
     gt = np.array([[0, 0, 0, 0, 0, np.radians(179.0)]])
     est = np.array([[0, 0, 0, 0, 0, np.radians(-179.0)]])

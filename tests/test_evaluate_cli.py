@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from pco.evaluation_cli import cli
+from pco.cli.evaluate import main as cli
 
 
 @pytest.fixture(scope="module")
@@ -40,15 +40,15 @@ def test_prints_every_metric_finite_and_writes_kitti_trajectories(tiny_run, caps
     runs, run_dir, cfg = tiny_run
     assert cli(["--runs-dir", str(runs), "--run", "latest", "--sequences", "04,10"]) == 0
     out = capsys.readouterr().out
-    for header in ("t_rel (m)", "r_rel (deg)", "t_err (%)", "r_err (deg/100 m)",
+    for header in ("t_rel (m)", "t RMSE Euclidean (m)", "r_rel (deg)", "t_err (%)", "r_err (deg/100 m)",
                    "r_err (deg/m)", "ATE RMSE (m)", "RPE t RMSE (m)", "RPE r RMSE (deg)"):
         assert header in out
     rows = table_rows(out)
     assert set(rows) == {(s, m) for s in ("04", "10") for m in ("deeppco", "mean motion")}
     for key, values in rows.items():
-        # 2 (Table I) + 4 (KITTI, with the segment count) + 3 (ATE/RPE) numbers per row
-        assert len(values) == 9 and all(math.isfinite(v) for v in values), (key, values)
-        assert values[5] > 0  # segments: the tiny profile's short lengths fit its drives
+        # 3 (Table I) + 4 (KITTI, with the segment count) + 3 (ATE/RPE) numbers per row
+        assert len(values) == 10 and all(math.isfinite(v) for v in values), (key, values)
+        assert values[6] > 0  # segments: the tiny profile's short lengths fit its drives
     for seq in ("04", "10"):
         kitti = KittiOdometry(cfg.data_root, seq)
         pred = read_poses(run_dir / f"pred-{seq}.txt")  # any KITTI tool reads it
@@ -73,7 +73,8 @@ def test_printed_numbers_match_the_predictions_and_the_trajectory_file(tiny_run,
     pred = predict_sequence(load_model(run_dir), cfg, "deeppco", "04")
     gt = to_6dof(relative_poses(kitti.poses))
     expect = relative_rmse(gt, pred)
-    np.testing.assert_allclose(printed[:2], [expect["t_rel_m"], expect["r_rel_deg"]], rtol=1e-3)
+    np.testing.assert_allclose(printed[:3], [expect["t_rel_m"], expect["t_rmse_m"],
+                                             expect["r_rel_deg"]], rtol=1e-3)
     # the written trajectory is the dead reckoning of exactly these predictions
     est = camera_to_velodyne(read_poses(run_dir / "pred-04.txt"), kitti.Tr)
     np.testing.assert_allclose(to_6dof(relative_poses(est)), pred, atol=1e-5)

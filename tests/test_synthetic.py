@@ -9,10 +9,11 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
+from pco.cli.simulate import main as cli
 from pco.config import SensorConfig
 from pco.data.kitti import KittiOdometry, read_poses
 from pco.data.lidar import beam_elevations, procedural_drive
-from pco.data.synthetic import DRIVES, MANIFEST, PARTIAL, SyntheticError, cli, drive_stats, simulate
+from pco.data.synthetic import DRIVES, MANIFEST, PARTIAL, SyntheticError, drive_stats, simulate
 from pco.geometry import from_6dof, inverse, relative_poses, transform_points
 
 SMALL = SensorConfig(azimuth_steps=128)  # 8k rays a scan: a street in a fraction of a second
@@ -104,6 +105,29 @@ def test_same_seed_same_bytes_other_seed_other_world(tmp_path):
     scans = [k for k in a if k.endswith(".bin")]
     assert all(a[k].read_bytes() != c[k].read_bytes() for k in scans)
     assert a["poses/00.txt"].read_bytes() != c["poses/00.txt"].read_bytes()
+
+
+@pytest.mark.parametrize("jupyter, shown", [(True, True), (False, False)])
+def test_simulation_shows_its_bar_in_jupyter_not_in_a_log(tmp_path, monkeypatch, jupyter, shown):
+    import sys
+
+    import tqdm.auto
+
+    bars = []
+
+    class Bar(tqdm.auto.tqdm):
+        def __init__(self, *args, **kwargs):
+            bars.append(kwargs)
+            super().__init__(*args, **{**kwargs, "disable": True})
+
+    monkeypatch.setattr(tqdm.auto, "tqdm", Bar)
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: False, raising=False)  # a log, not a tty
+    if jupyter:  # what a notebook's kernel has imported
+        monkeypatch.setitem(sys.modules, "ipykernel", sys.modules.get("ipykernel") or object())
+    else:
+        monkeypatch.delitem(sys.modules, "ipykernel", raising=False)
+    simulate(tmp_path, frames=2, sensor=SMALL, workers=1)  # progress: the default
+    assert [b["disable"] for b in bars] == [not shown] and bars[0]["total"] == 2
 
 
 def test_skips_complete_regenerates_changed_resumes_interrupted(tmp_path):

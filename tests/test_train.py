@@ -17,12 +17,13 @@ from pathlib import Path
 import pytest
 import torch
 
+from pco.cli.train import main as cli
 from pco.config import load_config
 from pco.crossval import parse_value
 from pco.models import names
 from pco.runs import TrainError, atomic_save, read_metrics
 from pco.splits import SplitError, kfold_splits, tail_split
-from pco.train import cli, evaluate_loss, fit, load_model, pose_loss
+from pco.train import evaluate_loss, fit, load_model, pose_loss
 from pco.training_data import make_datasets
 
 FAST = "two_stream"

@@ -5,11 +5,12 @@ from __future__ import annotations
 from pco.data.kitti import KittiError, KittiOdometry
 
 
-def ensure_dataset(cfg, progress: bool = True):
+def ensure_dataset(cfg, progress: bool | None = None):
     """The KITTI-layout folder of ``cfg``: real KITTI as given, synthetic generated if missing.
 
     Generation is skipped per sequence when its scans and poses are complete,
-    so this is cheap to call at the top of every notebook.
+    so this is cheap to call at the top of every notebook. ``progress``: the simulator's
+    bar (default: on a terminal or in Jupyter).
     """
     root = cfg.data_root
     if cfg.uses_real_kitti:

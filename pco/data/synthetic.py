@@ -23,7 +23,6 @@ sequence whose manifest matches is skipped, an interrupted one is resumed.
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import dataclasses
 import hashlib
@@ -45,13 +44,13 @@ except ImportError:  # Windows: no lock; do not generate one root from two proce
     fcntl = None
 from scipy.spatial.transform import Rotation
 
-from pco.config import ConfigError, SensorConfig, load_config, parse_sequences, work_root
-from pco.data.kitti import KittiError, camera_to_velodyne, read_poses, velodyne_to_camera
-from pco.data.kitti import write_calib
-from pco.data.kitti import write_poses, write_scan
+from pco.config import SensorConfig
+from pco.data.kitti import (camera_to_velodyne, read_poses, velodyne_to_camera, write_calib,
+                            write_poses, write_scan)
 from pco.data.lidar import DriveStyle, Lidar, procedural_drive
 from pco.data.scene import Road, Street, build_world, road_under
 from pco.geometry import inverse, relative_poses, rotation_angle
+from pco.progress import show_progress
 
 VERSION = 4  # bump when the generator changes what it writes: stale datasets regenerate
 MANIFEST = ".pco-synthetic.json"  # written last: the sequence is complete
@@ -88,7 +87,7 @@ class SyntheticError(ValueError):
 
 
 def simulate(root, sequences=("00",), frames: int = 200, sensor: SensorConfig | None = None,
-             seed: int = 0, poses_file=None, progress: bool = True,
+             seed: int = 0, poses_file=None, progress: bool | None = None,
              workers: int | None = None) -> Path:
     """Write synthetic KITTI sequences under ``root`` (skipping complete ones); returns root.
 
@@ -96,17 +95,19 @@ def simulate(root, sequences=("00",), frames: int = 200, sensor: SensorConfig | 
     procedural drive, or a folder holding ``XX.txt`` per sequence (e.g. KITTI's
     ``poses/``); a file with fewer poses than ``frames`` shortens that sequence (warned).
     Sequences run in parallel on ``workers`` processes (default: 2, or the cores there are).
+    ``progress``: one bar over every scan; by default on a terminal or in Jupyter
+    (``pco.progress``).
     """
     root, sensor = Path(root), sensor or SensorConfig()
     _check(sensor, frames)
-    jobs = [_job(root, _sequence_id(s), frames, sensor, seed, poses_file) for s in sequences]
+    jobs = [_job(root, sequence_id(s), frames, sensor, seed, poses_file) for s in sequences]
     todo = [job for job in jobs if not _complete(root, job)]
     if todo:
-        _run(todo, progress, min(workers or 2, os.cpu_count() or 1, len(todo)))
+        _run(todo, show_progress(progress), min(workers or 2, os.cpu_count() or 1, len(todo)))
     return root
 
 
-def _sequence_id(sequence) -> str:
+def sequence_id(sequence) -> str:
     """'4' or 4 -> '04'; other names (letters, digits, '_', '-') as they are."""
     text = str(sequence)
     if not text or not all(c.isalnum() or c in "_-" for c in text):
@@ -359,42 +360,13 @@ def _write_text(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-def cli(argv=None) -> int:
-    """``python -m pco simulate``: generate synthetic KITTI (defaults from the profile)."""
-    parser = argparse.ArgumentParser(prog="python -m pco simulate", description=__doc__.split(
-        "\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--profile", help="tiny | quick | paper or a .yaml (default: PCO_PROFILE)")
-    parser.add_argument("--root", help="output folder (default: data/synthetic-<profile>)")
-    parser.add_argument("--sequences", help="e.g. 00-10 or 00,04 (default: the profile's)")
-    parser.add_argument("--frames", type=int, help="scans per sequence (default: the profile's)")
-    parser.add_argument("--poses", help="drive along this KITTI poses file (camera frame), or a "
-                                        "folder of XX.txt, instead of the procedural drive")
-    parser.add_argument("--seed", type=int, help="world seed (default: the profile's)")
-    parser.add_argument("--workers", type=int, default=None, help="processes (default 2)")
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
-    args = parser.parse_args(argv)
-    try:
-        cfg = load_config(args.profile)
-        root = Path(args.root or cfg.data.synthetic_root
-                    or work_root() / "data" / f"synthetic-{cfg.name}")
-        sequences = parse_sequences(args.sequences) if args.sequences else cfg.data.sequences
-        frames = cfg.data.frames if args.frames is None else args.frames
-        seed = cfg.data.seed if args.seed is None else args.seed
-        simulate(root, sequences, frames, cfg.sensor, seed, args.poses, not args.quiet,
-                 args.workers)
-    except (ConfigError, KittiError, SyntheticError) as exc:
-        print(f"pco simulate: {exc}", file=sys.stderr)
-        return 2
-    print(f"synthetic KITTI in {root}")
-    print(f"{'seq':>4} {'frames':>6} {'length m':>9} {'m/frame':>8} {'max':>5} "
-          f"{'deg/frame':>9} {'p99':>5} {'points':>7}")
-    for s in sequences:
-        stats = _read_json(root / "sequences" / _sequence_id(s) / MANIFEST)["stats"]
-        v, r = stats["speed_m_per_frame"], stats["turn_deg_per_frame"]
-        print(f"{_sequence_id(s):>4} {stats['frames']:>6} {stats['length_m']:>9.1f} "
-              f"{v['mean']:>8.2f} {v['max']:>5.2f} {r['mean']:>9.2f} {r['p99']:>5.2f} "
-              f"{stats['points_per_scan']['mean']:>7}")
-    return 0
+def sequence_stats(root, sequence) -> dict:
+    """``drive_stats`` of a generated sequence, as its manifest records them."""
+    folder = Path(root) / "sequences" / sequence_id(sequence)
+    manifest = folder / MANIFEST
+    if not manifest.is_file():
+        raise SyntheticError(f"{folder}: no {MANIFEST} (the sequence is not generated yet)")
+    return _read_json(manifest)["stats"]
 
 
 if __name__ == "__main__":

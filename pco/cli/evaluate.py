@@ -8,43 +8,43 @@ every consecutive pair of each sequence, and prints three tables with the
 mean-motion predictor (the training set's mean relative pose) as the floor a model
 must beat, and KISS-ICP with ``--icp``:
 
-- Table I: per-frame RMSE ``t_rel`` (m) and ``r_rel`` (deg);
+- Table I: per-frame RMSE ``t_rel`` (m) and ``r_rel`` (deg), and beside ``t_rel`` the
+  Euclidean translation RMSE (m; ``t_rel`` x sqrt(3));
 - the KITTI odometry metric: ``t_err`` (%) and ``r_err`` (deg/100 m and deg/m) over
   the profile's segment lengths (``eval.segment_lengths``);
 - ATE and RPE (m, deg) computed by evo.
 
 The run folder receives ``pred-XX.txt`` (the integrated trajectory, KITTI format,
 camera frame), ``eval-XX.json`` (``pco.experiments.evaluate_run``'s cache) and
-``evaluation.md`` / ``evaluation.csv`` (every printed number).
+``evaluation.md`` / ``evaluation.csv`` (every printed number). The steps are
+``pco.experiments.run_with_baselines`` and ``pco.tables.evaluation_tables``.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import sys
 from pathlib import Path
 
-#: the printed tables: title -> metric keys of pco.evaluate (pco.tables.HEADERS gives units)
-TABLES = {
-    "Table I: per-frame relative pose RMSE": ("t_rel_m", "r_rel_deg"),
-    "KITTI odometry metric": ("t_err_pct", "r_err_deg_per_100m", "r_err_deg_per_m", "n_segments"),
-    "ATE / RPE (evo)": ("ate_rmse_m", "rpe_t_rmse_m", "rpe_r_rmse_deg"),
-}
-MEAN_MOTION = "mean motion"
-ICP = "KISS-ICP"
+from pco.config import ConfigError, load_config, parse_sequences
+from pco.data.kitti import KittiError, KittiOdometry
+from pco.evaluate import EvaluationError
+from pco.experiments import find_run, run_with_baselines
+from pco.models import ModelError, names
+from pco.runs import TrainError, resolve_run
+from pco.tables import EVALUATION_TABLES, evaluation_tables, metrics_table, write_table
+
+PROG = "python -m pco evaluate"
 
 
 class EvaluateCliError(ValueError):
     """Arguments that name no run, a different model than the run holds, or no sequence."""
 
 
-def _parser():
-    import argparse
-
-    from pco.models import names
-
-    p = argparse.ArgumentParser(prog="python -m pco evaluate", description=(
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=PROG, description=(
         "Evaluate a trained run on the test sequences (Section V): Table I RMSE, the KITTI "
         "odometry metric, ATE/RPE; writes KITTI-format trajectories into the run folder."))
     p.add_argument("--run", metavar="RUN", help="a run folder, its name in --runs-dir, 'latest' "
@@ -63,10 +63,6 @@ def _parser():
 
 def find_evaluation_run(args) -> tuple[Path, object, str]:
     """(run folder, its resolved config, model name) named by the arguments."""
-    from pco.config import load_config
-    from pco.experiments import find_run
-    from pco.runs import resolve_run
-
     if args.run is not None:
         if args.profile is not None:
             raise EvaluateCliError("--profile and --run exclude each other: a run is evaluated "
@@ -94,54 +90,16 @@ def find_evaluation_run(args) -> tuple[Path, object, str]:
     return run_dir.resolve(), cfg, model  # not the latest-<model> link the search may meet
 
 
-def evaluate_all(run_dir: Path, cfg, model: str, sequences: list[str], icp: bool) -> dict:
-    """row name -> sequence -> metrics: the run, the mean-motion predictor (and KISS-ICP)."""
-    from pco.experiments import evaluate_run, icp_results, mean_motion_results
-
-    results = {model: evaluate_run(cfg, model, run_dir, sequences=sequences),
-               MEAN_MOTION: mean_motion_results(cfg, sequences=sequences)}
-    if icp:
-        results[ICP] = icp_results(cfg, sequences=sequences)
-    return results
-
-
-def format_tables(results: dict) -> str:
-    """The three tables of the module docstring: one row per (sequence, model), units in headers."""
-    import pandas as pd
-
-    from pco.tables import HEADERS
-
-    sequences = sorted({seq for per_seq in results.values() for seq in per_seq})
-    index = pd.MultiIndex.from_tuples([(seq, name) for seq in sequences for name in results],
-                                      names=["sequence", "model"])
-    blocks = []
-    for title, metrics in TABLES.items():
-        rows = [[results[name].get(seq, {}).get(m, float("nan")) for m in metrics]
-                for seq, name in index]
-        df = pd.DataFrame(rows, index=index, columns=[HEADERS[m] for m in metrics])
-        blocks.append(f"{title}\n{df.reset_index().to_markdown(index=False, floatfmt='.4g')}")
-    return "\n\n".join(blocks)
-
-
 def _check_sequences(cfg, sequences: list[str]) -> None:
-    from pco.data.kitti import KittiOdometry
-
     for seq in sequences:
         if KittiOdometry(cfg.data_root, seq).poses is None:  # KittiError when the folder is absent
             raise EvaluateCliError(f"sequence {seq} in {cfg.data_root}: no ground-truth poses "
                                    "to evaluate against")
 
 
-def cli(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None) -> int:
     """``python -m pco evaluate ...``: print the tables, write trajectories and tables."""
-    from pco.config import ConfigError, parse_sequences
-    from pco.data.kitti import KittiError
-    from pco.evaluate import EvaluationError
-    from pco.models import ModelError
-    from pco.runs import TrainError
-    from pco.tables import metrics_table, write_table
-
-    args = _parser().parse_args(argv)
+    args = parser().parse_args(argv)
     try:
         run_dir, cfg, model = find_evaluation_run(args)
         sequences = parse_sequences(args.sequences) if args.sequences else list(cfg.data.test)
@@ -153,14 +111,14 @@ def cli(argv: list[str] | None = None) -> int:
               f"{', '.join(sequences)}; KITTI segments {cfg.eval.segment_lengths} m")
         if seen:
             print(f"note: {', '.join(seen)} trained the model: not a test score")
-        results = evaluate_all(run_dir, cfg, model, sequences, args.icp)
+        results = run_with_baselines(cfg, model, run_dir, sequences, icp=args.icp)
     except (ConfigError, EvaluateCliError, EvaluationError, KittiError, ModelError,
             TrainError) as exc:
         print(f"pco evaluate: {exc}", file=sys.stderr)
         return 2
     print()
-    print(format_tables(results))
-    everything = tuple(m for metrics in TABLES.values() for m in metrics)
+    print(evaluation_tables(results))
+    everything = tuple(m for metrics in EVALUATION_TABLES.values() for m in metrics)
     md, csv = write_table(metrics_table(results, everything), run_dir / "evaluation")
     print(f"\ntrajectories (KITTI format, camera frame): "
           f"{', '.join(str(run_dir / f'pred-{s}.txt') for s in sequences)}\ntables: {md}, {csv}")

@@ -12,21 +12,23 @@ then training starts; the run folder is printed at the start and at the end.
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 
 from pco import distributed as dist_
+from pco.config import ConfigError, load_config
+from pco.crossval import compare_on_validation, cross_validate, parse_grid, parse_value
+from pco.models import ModelError, names
 from pco.runs import TrainError, resolve_run
-from pco.splits import Split
+from pco.splits import Split, SplitError
 from pco.train import fit
 
+PROG = "python -m pco train"
 
-def _parser():
-    import argparse
 
-    from pco.models import names
-
-    p = argparse.ArgumentParser(prog="python -m pco train", description=(
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=PROG, description=(
         "Train a model of the paper (Section V-B). Under torchrun --nproc_per_node N the "
         "same command trains with DistributedDataParallel (global batch = train.batch_size)."))
     p.add_argument("--model", default="deeppco", choices=names())
@@ -52,9 +54,7 @@ def _parser():
 
 
 def _overrides(args) -> dict:
-    from pco.config import ConfigError
-    from pco.crossval import parse_value
-
+    """``--set``, ``--epochs`` and ``--seed`` as config overrides (dotted keys)."""
     out = {}
     for item in args.set:
         key, sep, value = item.partition("=")
@@ -70,12 +70,7 @@ def _overrides(args) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m pco train ...``: one run, a resumed run, or k-fold cross-validation."""
-    from pco.config import ConfigError, load_config
-    from pco.crossval import compare_on_validation, cross_validate, parse_grid
-    from pco.models import ModelError
-    from pco.splits import SplitError
-
-    args = _parser().parse_args(argv)
+    args = parser().parse_args(argv)
     common = {"max_steps": args.max_steps, "device": args.device,
               "progress": False if args.no_progress else None}
     try:

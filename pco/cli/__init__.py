@@ -1,0 +1,45 @@
+"""The commands: ``pco COMMAND [options]``, the same as ``python -m pco COMMAND [options]``.
+
+One module per command (``pco.cli.simulate``, ``convert``, ``train``, ``evaluate``,
+``reproduce``), each with ``parser()`` and ``main(argv) -> exit code``; they parse
+arguments, call the concept modules' plain functions, print and return 0, or 2 with
+one line on stderr for bad input. Concept modules never import this package.
+A command's module is imported only when it runs, so ``pco simulate`` does not
+import torch.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+#: command -> one line of help (its module is ``pco.cli.<command>``)
+COMMANDS = {
+    "simulate": "generate a synthetic KITTI dataset (simulated HDL-64E)",
+    "convert": "encode sequences once into the encoded cache",
+    "train": "train a model (single process or under torchrun)",
+    "evaluate": "evaluate a run: RMSE, KITTI metric, trajectories",
+    "reproduce": "every table and figure of the paper in results/",
+}
+
+
+def usage() -> str:
+    lines = ["usage: pco COMMAND [options]   (or: python -m pco COMMAND [options])", "",
+             "commands:"]
+    lines += [f"  {name:<10} {help_}" for name, help_ in COMMANDS.items()]
+    lines += ["", "pco COMMAND --help for the options of one command"]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Dispatch ``argv`` (default: ``sys.argv[1:]``) to its command; the exit code."""
+    argv = sys.argv[1:] if argv is None else argv
+    if not argv or argv[0] in ("-h", "--help"):
+        print(usage())
+        return 0
+    name, rest = argv[0], argv[1:]
+    if name not in COMMANDS:
+        print(f"pco: unknown command '{name}'\n\n{usage()}", file=sys.stderr)
+        return 2
+    module = importlib.import_module(f"{__name__}.{name}")
+    return int(module.main(rest) or 0)

@@ -1,0 +1,53 @@
+"""``python -m pco reproduce``: every table and figure of the paper in one results folder.
+
+    python -m pco reproduce --profile quick --dry-run    # the plan: trainings, time, disk, device
+    python -m pco reproduce --profile quick              # everything, into results/latest/
+
+The steps are ``pco.report.reproduce``'s; this parses the options and turns a refused
+plan into one line and exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from pco.plan import PlanError
+from pco.report import reproduce
+
+PROG = "python -m pco reproduce"
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog=PROG,
+        description="Every table and figure of the paper: data, caches, training, evaluation, "
+                    "notebooks, REPORT.md in results/<timestamp>/ (+ results/latest).")
+    p.add_argument("--profile", default=None,
+                   help="tiny | quick | paper (default: PCO_PROFILE or quick)")
+    p.add_argument("--kitti-root", default=None,
+                   help="real KITTI odometry (holds sequences/ and poses/)")
+    p.add_argument("--fresh", action="store_true", help="drop cached encodings and runs first")
+    p.add_argument("--no-notebooks", action="store_true", help="skip executing the notebooks")
+    p.add_argument("--results-dir", default=None, help="where results/<timestamp>/ goes")
+    p.add_argument("--dry-run", action="store_true",
+                   help="print the plan (trainings, time, disk, device) and stop")
+    p.add_argument("--yes", action="store_true",
+                   help="do not ask before a run over an hour or 5 GB")
+    p.add_argument("--publish", metavar="DIR", default=None,
+                   help="also copy the report, tables and figures to DIR (e.g. "
+                        "docs/results/quick) and rewrite the README's results block")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m pco reproduce ...``: ``pco.report.reproduce``; 2 when its plan is refused."""
+    args = parser().parse_args(argv)
+    try:
+        reproduce(args.profile, args.kitti_root, args.fresh, notebooks=not args.no_notebooks,
+                  results_dir=args.results_dir, dry_run=args.dry_run, yes=args.yes,
+                  publish_to=args.publish)
+    except PlanError as exc:
+        print(f"pco reproduce: {exc}", file=sys.stderr)
+        return 2
+    return 0
