@@ -7,6 +7,9 @@ returns its figure or plotter so a notebook can restyle it or save it.
 
 from __future__ import annotations
 
+import warnings
+from dataclasses import dataclass
+
 import numpy as np
 
 # --- point clouds -----------------------------------------------------------------------
@@ -49,6 +52,55 @@ def cloud_plotter(points: np.ndarray, scalars: str = "z", point_size: float = 2.
     pl.add_axes()
     pl.camera_position = [(-35.0, -25.0, 30.0), (8.0, 0.0, 0.0), (0.0, 0.0, 1.0)]
     return pl
+
+
+# --- coordinate frames (notebook 01) ----------------------------------------------------
+
+_AXIS_COLOURS = ("tab:red", "tab:green", "tab:blue")
+
+
+def plot_frames(frames: dict[str, np.ndarray], point=None, length: float = 2.5,
+                car: bool = True, title: str | None = None):
+    """One 3-D panel per coordinate frame, the same view of the world in each.
+
+    ``frames`` maps a name to the frame's pose in world (here Velodyne) coordinates,
+    a 4x4 whose columns are its x, y, z axes and its origin. Each panel draws that
+    frame's axes (x red, y green, z blue) and, with ``point`` (world xyz), the point
+    and its coordinates *in that frame*, ``inv(T) @ p``. ``car``: a 4.5 m x 1.8 m
+    footprint on the road, 1.73 m below the sensor, its front 1.8 m ahead of it.
+    """
+    import matplotlib.pyplot as plt
+
+    fig = plt.figure(figsize=(5.2 * len(frames), 5.0))
+    for i, (name, T) in enumerate(frames.items()):
+        ax = fig.add_subplot(1, len(frames), i + 1, projection="3d")
+        T = np.asarray(T, dtype=float)
+        origin = T[:3, 3]
+        for axis in range(3):
+            tip = origin + length * T[:3, axis]
+            ax.quiver(*origin, *(tip - origin), color=_AXIS_COLOURS[axis], lw=2.0,
+                      arrow_length_ratio=0.15)
+            ax.text(*(origin + 1.15 * length * T[:3, axis]), "xyz"[axis], color=_AXIS_COLOURS[axis],
+                    fontsize=12, weight="bold")
+        if car:
+            xs, ys = [-2.7, 1.8, 1.8, -2.7, -2.7], [0.9, 0.9, -0.9, -0.9, 0.9]
+            ax.plot(xs, ys, [-1.73] * 5, color="0.5", lw=1.0)
+            ax.text(1.9, 0.0, -1.73, "front", color="0.4", fontsize=8)
+        if point is not None:
+            p = np.asarray(point, dtype=float)[:3]
+            local = (np.linalg.inv(T) @ np.r_[p, 1.0])[:3]
+            ax.plot(*np.c_[origin, p], ls="--", color="0.3", lw=1.0)
+            ax.scatter(*p, color="k", s=25)
+            ax.text(*p, "  p = (" + ", ".join(f"{v:.2f}" for v in local) + ")", fontsize=9)
+        ax.set(xlim=(-3, 8), ylim=(-4, 4), zlim=(-2, 3), xlabel="forward (m)",
+               ylabel="left (m)", zlabel="up (m)")
+        ax.set_box_aspect((11, 8, 5))
+        ax.view_init(elev=20, azim=-155)  # from behind and to the right of the car
+        ax.set_title(f"{name} frame", fontsize=10)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
 
 
 # --- trajectories -----------------------------------------------------------------------
@@ -273,35 +325,165 @@ def plot_architecture(model, x, title: str | None = None, width_per_layer: float
 # --- encodings (notebook 02) --------------------------------------------------------------
 
 
-def plot_encodings(panels: dict, stats: dict | None = None, width: float = 12.0, fig=None):
-    """One row per 2-D encoding (an (H, W) image, or the first channel of a (C, H, W) one).
+AZIMUTH_LABELS = {180: "behind", 90: "left", 0: "front", -90: "right", -180: "behind"}
 
-    ``stats`` (name -> EncodingStats) adds the coverage to each title. Empty pixels
-    (0) are drawn black so that the holes an encoding leaves are visible. ``fig``: draw
-    into this (e.g. a ``matplotlib.figure.Figure`` that pyplot never shows by itself).
+
+@dataclass
+class Panel:
+    """One 2-D encoding to draw: its image, where it lies and what a value means.
+
+    ``extent`` = (left, right, bottom, top) in axis units (degrees, metres); None draws
+    pixel indices. Either way one axis unit is as long as the other (unless ``aspect``
+    says otherwise), so every encoding keeps its own aspect ratio. ``ticks`` /
+    ``colorbar_ticks`` map positions to labels.
+    """
+
+    image: np.ndarray
+    extent: tuple | None = None
+    xlabel: str = "column"
+    ylabel: str = "row"
+    colorbar: str = "pixel value"
+    ticks: dict | None = None
+    colorbar_ticks: dict | None = None
+    vmin: float | None = None
+    vmax: float | None = None
+    aspect: float = 1.0  # drawn length of a y unit / an x unit; 1: true proportions
+
+
+def depth_ticks(max_range: float, normalization: str = "inverse", n: int = 5) -> dict:
+    """uint8 value -> "r m" label of ``n`` round ranges (``common.quantize_depth`` forwards)."""
+    step = float(np.round(max_range / (n - 1), -1 if max_range >= 40 else 0)) or max_range / (n - 1)
+    ranges = np.arange(0.0, max_range + 1e-6, step)
+    values = 255.0 * (1.0 - ranges / max_range) if normalization == "inverse" else 255.0 * ranges / max_range
+    return {float(np.clip(v, 1.0, 255.0)): f"{r:g}" for v, r in zip(values, ranges)}
+
+
+def panoramic_panel(image, fov_up: float = 2.0, fov_down: float = -24.9, max_range: float = 120.0,
+                    normalization: str = "inverse", *, cfg=None, unit: str = "value",
+                    stretch: float = 1.0, height=None, width=None) -> Panel:
+    """A panoramic (or range) image on its angles: azimuth +180 (behind) ... -180, elevation.
+
+    Column 0 is straight behind, the middle straight ahead, left on the left (Eq. 3 from
+    pi); ``unit="m"`` for a float range image, else the uint8 depth with ticks in metres.
+    Takes ``pco.encodings.panoramic``'s keywords (``height``/``width`` come from the image);
+    ``stretch`` > 1 draws the elevation that many times taller than true.
+    """
+    if cfg is not None:
+        fov_up, fov_down, max_range = cfg.fov_up, cfg.fov_down, cfg.max_range
+        normalization = getattr(cfg, "normalization", normalization)
+    metres = unit == "m"
+    return Panel(np.asarray(image), extent=(180.0, -180.0, fov_down, fov_up),
+                 xlabel="azimuth (deg)", ylabel="elevation (deg)",
+                 colorbar="range (m)" if metres else "depth (m)",
+                 ticks={a: f"{name} {a:+d}" if abs(a) != 180 else f"{name}"
+                        for a, name in AZIMUTH_LABELS.items()},
+                 colorbar_ticks=None if metres else depth_ticks(max_range, normalization),
+                 vmin=None if metres else 1, vmax=None if metres else 255, aspect=stretch)
+
+
+def front_view_panel(image, hfov: float = 90.0, fov_up: float = 2.0, fov_down: float = -24.9,
+                     max_range: float = 120.0, normalization: str = "inverse") -> Panel:
+    """A front view on its image plane (y/x, z/x at unit focal length), ticks in degrees."""
+    half = np.tan(np.radians(hfov / 2))
+    angles = [a for a in (-60, -45, -30, -15, 0, 15, 30, 45, 60) if abs(a) < hfov / 2 + 1e-6]
+    return Panel(np.asarray(image),
+                 extent=(half, -half, np.tan(np.radians(fov_down)), np.tan(np.radians(fov_up))),
+                 xlabel="azimuth (deg, left +; pinhole: spaced by tan)", ylabel="z / x",
+                 colorbar="depth along x (m)",
+                 ticks={float(np.tan(np.radians(a))): f"{a:+d}" for a in angles},
+                 colorbar_ticks=depth_ticks(max_range, normalization), vmin=1, vmax=255)
+
+
+def top_view_panel(channel, extent=(-40.0, 40.0, -40.0, 40.0), z_range=None) -> Panel:
+    """One channel of a top view in metres: forward up the page, left on the left.
+
+    With ``z_range`` the channel is the highest-point channel and is drawn as z (m);
+    without, the density channel (``views.DENSITY_SATURATION``) as points per cell.
+    """
+    from pco.encodings.views import DENSITY_SATURATION
+
+    x0, x1, y0, y1 = extent
+    channel = np.asarray(channel, dtype=float)
+    if z_range is not None:
+        z0, z1 = z_range
+        shown = np.where(channel > 0, z0 + channel * (z1 - z0), 0.0)
+        label, cticks, lo, hi = "highest point z (m)", None, z0, z1
+    else:
+        shown = channel
+        counts = [c for c in (1, 2, 4, 8, 16, 32, 64) if c <= DENSITY_SATURATION]
+        cticks = {float(np.log1p(c) / np.log1p(DENSITY_SATURATION)): str(c) for c in counts}
+        label, lo, hi = "points per cell", 0.0, 1.0
+    return Panel(shown, extent=(-y1, -y0, x0, x1), xlabel="-y (m, right)", ylabel="x (m, forward)",
+                 colorbar=label, colorbar_ticks=cticks, vmin=lo, vmax=hi)
+
+
+def _as_panel(img) -> Panel:
+    if isinstance(img, Panel):
+        return img
+    img = np.asarray(img)
+    return Panel(img[0] if img.ndim == 3 else img)
+
+
+def plot_encodings(panels: dict, stats: dict | None = None, width: float = 12.0, fig=None,
+                   max_height: float = 5.0):
+    """One row per 2-D encoding, each at its own aspect ratio with a colour bar.
+
+    ``panels`` maps a title to a ``Panel`` (``panoramic_panel``, ``front_view_panel``,
+    ``top_view_panel``) or to a bare (H, W) image (or the first channel of a (C, H, W)
+    one), drawn in pixels. ``stats`` (name -> EncodingStats) adds the coverage to each
+    title. Empty pixels (0) are drawn black so that the holes an encoding leaves show.
+    ``fig``: draw into this (e.g. a ``matplotlib.figure.Figure`` pyplot never shows).
     """
     import matplotlib.pyplot as plt
 
     if fig is None:
         fig = plt.figure()
-    fig.set_size_inches(width, 1.6 + 1.7 * len(panels))
-    axes = fig.subplots(len(panels), 1, squeeze=False)
-    for ax, (name, img) in zip(axes[:, 0], panels.items()):
-        img = np.asarray(img)
-        img = img[0] if img.ndim == 3 else img
-        shown = np.ma.masked_equal(img, 0)
-        cmap = plt.get_cmap("viridis").with_extremes(bad="black")
-        ax.imshow(shown, cmap=cmap, aspect="auto", interpolation="nearest")
-        title = f"{name}  {img.shape[0]}x{img.shape[1]}"
+    panels = {name: _as_panel(p) for name, p in panels.items()}
+    plot_width = width - 1.6  # room for the row labels and the colour bar
+    heights = []
+    for p in panels.values():
+        left, right, bottom, top = p.extent or (0, p.image.shape[1], p.image.shape[0], 0)
+        drawn = plot_width * p.aspect * abs(top - bottom) / abs(right - left)
+        heights.append(min(drawn, max_height) + 1.1)
+    fig.set_size_inches(width, sum(heights))
+    axes = fig.subplots(len(panels), 1, squeeze=False, gridspec_kw={"height_ratios": heights})
+    for ax, (name, p) in zip(axes[:, 0], panels.items()):
+        title = f"{name}  {p.image.shape[0]}x{p.image.shape[1]}"
         if stats and name in stats:
             s = stats[name]
             title += f"  |  {100 * s.coverage:.1f}% pixels filled, {s.kept:,} of {s.points:,} points kept"
-        ax.set_title(title, fontsize=9, loc="left")
-        ax.grid(False)
-        ax.set_xticks([])
-        ax.set_yticks([])
-    fig.tight_layout()
+        draw_panel(ax, p, title)
+    with warnings.catch_warnings():  # the colour bars follow their images: tight_layout skips them
+        warnings.filterwarnings("ignore", message="This figure includes Axes that are not compatible")
+        fig.tight_layout()
     return fig
+
+
+def draw_panel(ax, panel, title: str = ""):
+    """Draw one ``Panel`` (or bare image) into ``ax`` with its colour bar; returns the image."""
+    import matplotlib.pyplot as plt
+    from mpl_toolkits.axes_grid1.inset_locator import inset_axes
+
+    p = _as_panel(panel)
+    cmap = plt.get_cmap("viridis").with_extremes(bad="black")
+    im = ax.imshow(np.ma.masked_equal(p.image, 0), cmap=cmap, aspect=p.aspect,
+                   interpolation="nearest", extent=p.extent, vmin=p.vmin, vmax=p.vmax)
+    ax.set_title(title, fontsize=9, loc="left")
+    ax.set_xlabel(p.xlabel, fontsize=8)
+    ax.set_ylabel(p.ylabel, fontsize=8)
+    ax.tick_params(labelsize=7)
+    ax.grid(False)
+    if p.ticks:
+        ax.set_xticks(list(p.ticks), list(p.ticks.values()))
+    # 0.15 inch wide, beside the image as drawn (its aspect may leave the axes box wider)
+    cax = inset_axes(ax, width=0.15, height="100%", loc="lower left", borderpad=0,
+                     bbox_to_anchor=(1.015, 0.0, 1.0, 1.0), bbox_transform=ax.transAxes)
+    bar = ax.figure.colorbar(im, cax=cax)
+    bar.set_label(p.colorbar, fontsize=7)
+    bar.ax.tick_params(labelsize=7)
+    if p.colorbar_ticks:
+        bar.set_ticks(list(p.colorbar_ticks), labels=list(p.colorbar_ticks.values()))
+    return im
 
 
 def pointgrid_plotter(grid: np.ndarray, extent, window_size=(900, 500), plotter=None,
@@ -343,40 +525,60 @@ class EncodingExplorer:
     """Sliders and dropdowns over one sequence's scans -> the encoded image and its coverage.
 
     ``widget`` is the ipywidgets box (displayed when the explorer is the cell's value);
+    only the controls that apply to the chosen encoding are shown (``APPLIES``).
     ``update()`` re-encodes the current scan with the current settings, redraws, and
     returns the figure, so it also renders once statically (nbval, exported HTML);
-    ``image`` and ``stats`` hold the last result.
+    ``image`` and ``stats`` hold the last result. Every explorer owns its widgets:
+    nothing but the reader (or this explorer's own ``controls``) moves them.
     """
 
     ENCODINGS = ("panoramic", "front view", "top view")
+    APPLIES = {  # controls besides frame and encoding, per encoding
+        "panoramic": ("height", "width", "fov", "max_range", "normalization"),
+        "front view": ("height", "width", "hfov", "fov", "max_range", "normalization"),
+        "top view": ("cells", "reach"),
+    }
 
     def __init__(self, dataset, cfg, frame: int = 0):
         import ipywidgets as w
 
         e = getattr(cfg, "encoding", cfg)
         self.dataset, self.image, self.stats, self.figure = dataset, None, None, None
-        style = dict(continuous_update=False, style={"description_width": "110px"},
-                     layout=w.Layout(width="420px"))
+
+        def style():  # a Layout per control: a shared one would hide them all at once
+            return dict(continuous_update=False, style={"description_width": "150px"},
+                        layout=w.Layout(width="440px"))
+
+        reach = float(e.grid_extent[1])
         self.controls = dict(
-            frame=w.IntSlider(value=frame, min=0, max=len(dataset) - 1, description="frame", **style),
+            frame=w.IntSlider(value=frame, min=0, max=len(dataset) - 1, description="frame",
+                              **style()),
             encoding=w.Dropdown(options=self.ENCODINGS, value="panoramic",
-                                description="encoding", **style),
-            height=w.IntSlider(value=e.height, min=4, max=128, description="height (rows)", **style),
-            width=w.IntSlider(value=e.width, min=32, max=2048, step=16, description="width (cols)",
-                              **style),
+                                description="encoding", **style()),
+            height=w.IntSlider(value=e.height, min=4, max=128, description="rows (pixels)",
+                               **style()),
+            width=w.IntSlider(value=e.width, min=32, max=2048, step=16,
+                              description="columns (pixels)", **style()),
             fov=w.FloatRangeSlider(value=(e.fov_down, e.fov_up), min=-40.0, max=20.0, step=0.1,
-                                   description="vertical FOV (deg)", **style),
+                                   description="vertical FOV (deg)", **style()),
+            hfov=w.FloatSlider(value=90.0, min=20.0, max=170.0, step=5.0,
+                               description="horizontal FOV (deg)", **style()),
             max_range=w.FloatSlider(value=e.max_range, min=5.0, max=200.0, step=5.0,
-                                    description="max range (m)", **style),
-            normalization=w.Dropdown(options=("inverse", "linear"), value=e.normalization,
-                                     description="normalization", **style),
+                                    description="max range (m)", **style()),
+            normalization=w.Dropdown(options=(("inverse: near bright", "inverse"),
+                                              ("linear: far bright", "linear")),
+                                     value=e.normalization, description="depth to value",
+                                     **style()),
+            cells=w.IntSlider(value=256, min=32, max=512, step=16,
+                              description="cells per side", **style()),
+            reach=w.FloatSlider(value=reach, min=10.0, max=80.0, step=5.0,
+                                description="half-width (m)", **style()),
         )
         self.numbers = w.HTML()
         self.out = w.Output()
         for control in self.controls.values():
             control.observe(lambda _change: self.update(), names="value")
-        self.widget = w.VBox([w.HBox([w.VBox(list(self.controls.values())[:4]),
-                                      w.VBox(list(self.controls.values())[4:] + [self.numbers])]),
+        self.widget = w.VBox([w.HBox([w.VBox(list(self.controls.values())), self.numbers]),
                               self.out])
         self.update()  # drawn once now, so a static render (nbval, HTML export) shows it
 
@@ -386,32 +588,52 @@ class EncodingExplorer:
         return c
 
     def encode(self, points, s: dict):
+        """(image, stats) of ``points`` under the settings ``s`` (a ``settings()`` dict)."""
         from pco.encodings import front_view, panoramic, top_view
 
         if s["encoding"] == "panoramic":
             return panoramic(points, s["height"], s["width"], s["fov_up"], s["fov_down"],
                              s["max_range"], s["normalization"], return_stats=True)
         if s["encoding"] == "front view":
-            return front_view(points, s["height"], s["width"], fov_up=s["fov_up"],
+            return front_view(points, s["height"], s["width"], hfov=s["hfov"], fov_up=s["fov_up"],
                               fov_down=s["fov_down"], max_range=s["max_range"],
                               normalization=s["normalization"], return_stats=True)
-        reach = min(s["max_range"], 80.0)  # a bird's-eye grid of width x width cells
+        reach = s["reach"]  # a bird's-eye grid of cells x cells over +-reach
         return top_view(points, extent=(-reach, reach, -reach, reach),
-                        resolution=2 * reach / s["width"], return_stats=True)
+                        resolution=2 * reach / s["cells"], return_stats=True)
+
+    def panel(self, s: dict) -> Panel:
+        """The last image as a ``Panel`` at its own aspect ratio, with units."""
+        if s["encoding"] == "panoramic":
+            return panoramic_panel(self.image, s["fov_up"], s["fov_down"], s["max_range"],
+                                   s["normalization"])
+        if s["encoding"] == "front view":
+            return front_view_panel(self.image, s["hfov"], s["fov_up"], s["fov_down"],
+                                    s["max_range"], s["normalization"])
+        r = s["reach"]
+        return top_view_panel(self.image[0], (-r, r, -r, r), z_range=(-3.0, 3.0))
 
     def update(self):
         from IPython.display import display
         from matplotlib.figure import Figure
 
         s = self.settings()
+        shown = {"frame", "encoding", *self.APPLIES[s["encoding"]]}
+        for name, control in self.controls.items():
+            control.layout.display = None if name in shown else "none"
         self.image, self.stats = self.encode(self.dataset[s["frame"]], s)
         st = self.stats
+        unit = "cells" if s["encoding"] == "top view" else "pixels"
+        lost = ("lost under a higher point in the same cell" if unit == "cells"
+                else "lost to a nearer point in the same pixel")
         self.numbers.value = (
-            f"<b>{100 * st.coverage:.1f}%</b> of {st.cells:,} pixels filled<br>"
-            f"{st.kept:,} of {st.points:,} points kept<br>{st.lost:,} lost to a nearer point "
-            f"in the same pixel<br>{st.outside:,} outside the view, {st.clipped:,} clipped")
+            f"<b>coverage {100 * st.coverage:.1f}%</b> of {st.cells:,} {unit} filled<br>"
+            f"{st.kept:,} of {st.points:,} points kept<br>{st.lost:,} {lost}<br>"
+            f"{st.outside:,} outside the view" + (f", {st.clipped:,} clipped to the max range"
+                                                  if unit == "pixels" else ""))
         # a bare Figure: pyplot never shows it by itself, only the Output widget does
-        fig = plot_encodings({f"{s['encoding']}, frame {s['frame']}": self.image}, fig=Figure())
+        fig = plot_encodings({f"{s['encoding']}, frame {s['frame']}": self.panel(s)}, fig=Figure(),
+                             width=10.0, max_height=4.5)
         self.figure = fig
         with self.out:
             self.out.clear_output(wait=True)
