@@ -354,7 +354,8 @@ def depth_ticks(max_range: float, normalization: str = "inverse", n: int = 5) ->
     """uint8 value -> "r m" label of ``n`` round ranges (``common.quantize_depth`` forwards)."""
     step = float(np.round(max_range / (n - 1), -1 if max_range >= 40 else 0)) or max_range / (n - 1)
     ranges = np.arange(0.0, max_range + 1e-6, step)
-    values = 255.0 * (1.0 - ranges / max_range) if normalization == "inverse" else 255.0 * ranges / max_range
+    share = ranges / max_range
+    values = 255.0 * (1.0 - share) if normalization == "inverse" else 255.0 * share
     return {float(np.clip(v, 1.0, 255.0)): f"{r:g}" for v, r in zip(values, ranges)}
 
 
@@ -451,10 +452,10 @@ def plot_encodings(panels: dict, stats: dict | None = None, width: float = 12.0,
         title = f"{name}  {p.image.shape[0]}x{p.image.shape[1]}"
         if stats and name in stats:
             s = stats[name]
-            title += f"  |  {100 * s.coverage:.1f}% pixels filled, {s.kept:,} of {s.points:,} points kept"
+            title += f"  |  {100 * s.coverage:.1f}% filled, {s.kept:,} of {s.points:,} points kept"
         draw_panel(ax, p, title)
     with warnings.catch_warnings():  # the colour bars follow their images: tight_layout skips them
-        warnings.filterwarnings("ignore", message="This figure includes Axes that are not compatible")
+        warnings.filterwarnings("ignore", message="This figure includes Axes that are not")
         fig.tight_layout()
     return fig
 
