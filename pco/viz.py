@@ -86,17 +86,19 @@ def plot_frames(frames: dict[str, np.ndarray], point=None, length: float = 2.5,
             xs, ys = [-2.7, 1.8, 1.8, -2.7, -2.7], [0.9, 0.9, -0.9, -0.9, 0.9]
             ax.plot(xs, ys, [-1.73] * 5, color="0.5", lw=1.0)
             ax.text(1.9, 0.0, -1.73, "front", color="0.4", fontsize=8)
+        label = f"{name} frame"
         if point is not None:
             p = np.asarray(point, dtype=float)[:3]
             local = (np.linalg.inv(T) @ np.r_[p, 1.0])[:3]
             ax.plot(*np.c_[origin, p], ls="--", color="0.3", lw=1.0)
             ax.scatter(*p, color="k", s=25)
-            ax.text(*p, "  p = (" + ", ".join(f"{v:.2f}" for v in local) + ")", fontsize=9)
+            ax.text(*p, "  p", fontsize=10)
+            label += "\np = (" + ", ".join(f"{v:.2f}" for v in local) + ") m"
         ax.set(xlim=(-3, 8), ylim=(-4, 4), zlim=(-2, 3), xlabel="forward (m)",
                ylabel="left (m)", zlabel="up (m)")
         ax.set_box_aspect((11, 8, 5))
         ax.view_init(elev=20, azim=-155)  # from behind and to the right of the car
-        ax.set_title(f"{name} frame", fontsize=10)
+        ax.set_title(label, fontsize=10)
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
