@@ -49,6 +49,8 @@ TABLE_II_MODELS = ("translation_subnet", "flownet_subnet")
 SUBNETWORKS = {"translation_subnet": 0, "flownet_subnet": 1}
 #: Table III: single-branch heads against the two-branch DeepPCO
 TABLE_III_MODELS = ("deeppco_single_branch", "deeppco")
+#: beyond the paper: DeepPCO trained on corrupted scans too (notebook 08)
+BEYOND_MODELS = ("deeppco_augmented",)
 
 
 def _with_seed(cfg: Config, seed: int | None) -> Config:

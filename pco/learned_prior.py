@@ -177,3 +177,12 @@ def _write_json(path: Path, data: dict) -> None:
     tmp = path.with_name(f".{path.name}.tmp")
     tmp.write_text(json.dumps(data, default=float))
     os.replace(tmp, path)
+
+
+def failing_skip(rows: list[dict], sequence: str, method: str) -> int | None:
+    """The smallest frame skip at which ``method`` has a registration failure on the
+    skip sweep of ``sequence`` (None: none up to the largest skip studied)."""
+    mine = sorted((r for r in rows if r["method"] == method
+                   and r["drive"].startswith(f"{sequence},")), key=lambda r: r["skip"])
+    return next((r["skip"] for r in mine if r["failures"] > 0), None)
+

@@ -137,12 +137,14 @@ def planned_runs(cfg: Config) -> list[tuple[str, int]]:
 
     DeepPCO once per seed (Table II reads its two sub-networks out of these runs,
     ``pco.experiments.SUBNETWORKS``), the other Table I models and the single-branch
-    ablation of Table III once, at ``train.seed``.
+    ablation of Table III and the corruption-augmented DeepPCO of notebook 08 once, at
+    ``train.seed``.
     """
     from pco import experiments as ex
 
     runs = [("deeppco", seed) for seed in (cfg.train.seed, *cfg.train.seeds)]
     runs += [(m, cfg.train.seed) for m in (*ex.TABLE_I_MODELS, *ex.TABLE_III_MODELS)]
+    runs += [(m, cfg.train.seed) for m in ex.BEYOND_MODELS]  # notebook 08
     return list(dict.fromkeys(runs))
 
 
@@ -220,23 +222,37 @@ def scans_to_simulate(cfg: Config, frames: dict[str, int]) -> int:
 
 def disk_estimate(cfg: Config, frames: dict[str, int], trainings: list[Training]
                   ) -> tuple[dict[str, int], int]:
-    """({"data", "caches", "runs", "results"} -> bytes not yet on disk, headroom bytes)."""
+    """({"data", "caches", "runs", "results"} -> bytes not yet on disk, headroom bytes):
+    the tables' data and caches, and those of notebooks 07 (scenario drives) and 08
+    (corrupted training drives of the augmented model, corrupted test drives)."""
     from pco.dataset import cache_stem
     from pco.models import ENCODING
 
+    from pco.corruptions import parse
+    from pco.learned_prior import scenario_root
+    from pco.robustness import levels
+
     s = cfg.sensor
     scan = s.beams * s.azimuth_steps * RETURN_FRACTION * POINT_BYTES
-    data = scans_to_simulate(cfg, frames) * scan
-    caches = 0
-    for encoding in sorted(set(ENCODING.values())):
-        for seq, n in frames.items():
-            try:
-                stem = cache_stem(cfg, encoding, seq)[0]
-                if (cfg.cache_dir / f"{stem}.npy").is_file():
-                    continue
-            except Exception:  # noqa: BLE001 - no data yet: nothing cached either
-                pass
-            caches += n * (_encoded_bytes(cfg, encoding) + 128)  # + its poses (4x4 float64)
+    # the scenario drives of notebook 07 (simulated once, then kept)
+    scenarios = [sc for sc in cfg.prior.scenarios if not (
+        scenario_root(cfg, sc) / "sequences" / cfg.prior.scenario_sequence / "velodyne").is_dir()]
+    data = (scans_to_simulate(cfg, frames) + len(scenarios) * cfg.prior.scenario_frames) * scan
+    wanted = [(encoding, seq, None) for encoding in sorted(set(ENCODING.values()))
+              for seq in frames]
+    for t in trainings:  # a corruption-augmented model's corrupted training drives
+        for c in for_model(cfg, t.model).train.corruption_aug:
+            wanted += [(ENCODING[t.model], seq, parse(c)) for seq in cfg.data.train]
+    wanted += [("panoramic", seq, c) for c in levels(cfg) for seq in cfg.robustness.sequences]
+    caches = len(scenarios) * cfg.prior.scenario_frames * (_encoded_bytes(cfg, "panoramic") + 128)
+    for encoding, seq, corruption in dict.fromkeys(wanted):
+        try:
+            stem = cache_stem(cfg, encoding, seq, corruption)[0]
+            if (cfg.cache_dir / f"{stem}.npy").is_file():
+                continue
+        except Exception:  # noqa: BLE001 - no data yet: nothing cached either
+            pass
+        caches += frames[seq] * (_encoded_bytes(cfg, encoding) + 128)  # + poses (4x4 float64)
     weights = [4 * t.parameters for t in trainings if t.status != "reuse"]
     runs = 2 * sum(weights)  # best.pt and the last weights in checkpoint.pt
     headroom = 2 * max(weights, default=0)  # Adam's two moments while a run trains

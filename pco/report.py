@@ -299,6 +299,47 @@ def write_figures(cfg, out: Path, results: dict, icp: dict) -> list[Path]:
     return paths
 
 
+def write_beyond(cfg, out: Path, prior_rows: list[dict], trajectories: dict,
+                 robustness_rows: list[dict]) -> dict:
+    """Notebooks 07 and 08 in the report: their tables (Markdown + CSV), their figures in
+    ``figures/beyond/`` and the findings in a sentence each; returns what ``write_report``
+    shows."""
+    import pandas as pd
+
+    from pco import viz
+    from pco.learned_prior import failing_skip
+    from pco.robustness import breaking_level
+
+    tables = {"prior": pd.DataFrame(prior_rows).round(4),
+              "robustness": pd.DataFrame(robustness_rows).drop(columns=["unit"]).round(4)}
+    for name, df in tables.items():
+        (out / "tables").mkdir(parents=True, exist_ok=True)
+        _atomic_text(out / "tables" / f"{name}.csv", df.to_csv(index=False))
+        _atomic_text(out / "tables" / f"{name}.md", df.to_markdown(index=False, floatfmt=".4f"))
+    figures = out / "figures" / "beyond"
+    findings = []
+    for seq in cfg.prior.sequences:
+        skips = {m: failing_skip(prior_rows, seq, m) for m in ("kiss-icp", "kiss-icp + deeppco")}
+        largest = max(cfg.prior.skips)
+        said = {m: (f"from every {k}th scan on" if k else f"at no skip up to {largest}")
+                for m, k in skips.items()}
+        findings.append(f"Drive {seq} with dropped scans: KISS-ICP with its constant-velocity "
+                        f"guess fails a frame {said['kiss-icp']}; with DeepPCO's guess "
+                        f"{said['kiss-icp + deeppco']}.")
+        _save_fig(viz.plot_error_vs_skip(prior_rows, seq), figures / f"error_vs_skip_{seq}.png")
+    names = [d for d in trajectories if not d.endswith("every scan")]
+    _save_fig(viz.plot_prior_trajectories(trajectories, names[-4:]),
+              figures / "prior_trajectories.png")
+    for kind in dict.fromkeys(r["kind"] for r in robustness_rows):
+        broke = breaking_level(robustness_rows, kind)
+        findings.append(f"{kind}: t_rel doubles from its clean value at " + ", ".join(
+            f"{m} {'never' if lv is None else f'{lv:g}'}" for m, lv in broke.items()) + ".")
+        _save_fig(viz.plot_corruption_curves(robustness_rows, kind),
+                  figures / f"corruption_{kind}.png")
+    return {"tables": tables, "findings": findings,
+            "figures": sorted(figures.glob("*.png"))}
+
+
 def recipes_markdown(cfg) -> str:
     """One line per trained model: its epochs, augmentations and what its recipe changes."""
     from pco import experiments as ex
@@ -316,8 +357,10 @@ def recipes_markdown(cfg) -> str:
     return "\n".join(lines)
 
 
-def write_report(cfg, out: Path, tables: dict, minutes: float, device: str) -> Path:
-    """REPORT.md: our tables beside the paper's, with what the run was."""
+def write_report(cfg, out: Path, tables: dict, minutes: float, device: str,
+                 beyond: dict | None = None) -> Path:
+    """REPORT.md: our tables beside the paper's, with what the run was; then notebooks 07
+    and 08 (``write_beyond``)."""
     data = "real KITTI" if cfg.uses_real_kitti else "synthetic KITTI (simulated HDL-64E)"
     md = lambda df: df.to_markdown(floatfmt=".4f")  # noqa: E731
     parts = [
@@ -366,8 +409,27 @@ def write_report(cfg, out: Path, tables: dict, minutes: float, device: str) -> P
         md(tables["table_iii"]), "",
         "The paper's:", "", md(tables["table_iii_paper"]), "",
         "## Figures", "", *[f"![{p.stem}](figures/{p.name})" for p in sorted((out / "figures").glob("*.png"))],
-        "", "Executed notebooks (with HTML) are in `notebooks/`; every table as Markdown and CSV in `tables/`.",
     ]
+    if beyond:
+        md_plain = lambda df: df.to_markdown(index=False, floatfmt=".4f")  # noqa: E731
+        parts += [
+            "", "## Beyond the paper (notebooks 07 and 08)", "",
+            *[f"- {line}" for line in beyond["findings"]], "",
+            "### DeepPCO's pose as KISS-ICP's initial guess", "",
+            "Three odometries on the same scans: DeepPCO alone, KISS-ICP with its "
+            "constant-velocity guess, KISS-ICP starting from DeepPCO's relative pose. "
+            f"Failures: frames whose relative pose errs more than {cfg.prior.max_t_m} m or "
+            f"{cfg.prior.max_r_deg} deg; fps: frames per second here (DeepPCO on encoded "
+            "scans; the guided KISS-ICP includes DeepPCO's pass).", "",
+            md_plain(beyond["tables"]["prior"]), "",
+            "### Corruption curves", "",
+            "Each corruption at each level on the test drives: DeepPCO trained on clean scans, "
+            "DeepPCO trained with the corruptions as augmentation (`deeppco_augmented`), "
+            "KISS-ICP; the clean drive is each curve's first level.", "",
+            md_plain(beyond["tables"]["robustness"]), "",
+            *[f"![{p.stem}](figures/beyond/{p.name})" for p in beyond["figures"]]]
+    parts += ["", "Executed notebooks (with HTML) are in `notebooks/`; every table as Markdown "
+              "and CSV in `tables/`."]
     path = out / "REPORT.md"
     _atomic_text(path, "\n".join(parts) + "\n")
     return path
@@ -478,7 +540,7 @@ def reproduce(profile: str | None = None, kitti_root: str | None = None, fresh: 
     results_root = Path(results_dir) if results_dir else cfg.results_dir
     out = results_root / datetime.now().strftime("%Y%m%d-%H%M%S")
     runs = [(t.model, t.seed) for t in plan.trainings]
-    step = Steps(6 + (1 if notebooks else 0), started)
+    step = Steps(7 + (1 if notebooks else 0), started)
     print(f"\n{len(runs)} trainings, results in {_relative(out)}", flush=True)
     if fresh:
         for folder in (cfg.runs_dir, cfg.cache_dir):
@@ -521,19 +583,28 @@ def reproduce(profile: str | None = None, kitti_root: str | None = None, fresh: 
             validation.update({m: [validated[m, s] for s in cfg.train.seeds]
                                for m in ex.TABLE_II_MODELS})
             validation["mean_motion"] = [{ex.VALIDATION: ex.mean_motion_validation(cfg)}]
+    with step("beyond the paper: DeepPCO as KISS-ICP's guess (07), corruption curves (08)"):
+        from pco import learned_prior, robustness
+
+        deeppco_run = run_dirs["deeppco", cfg.train.seed]
+        prior_rows, trajectories = learned_prior.study(cfg, deeppco_run, progress=True)
+        robustness_rows = robustness.study(cfg, {
+            "deeppco": deeppco_run,
+            "deeppco augmented": run_dirs["deeppco_augmented", cfg.train.seed]}, progress=True)
     with step("tables and figures"):
         tables = write_tables(cfg, out, results, table2, icp, mean_motion, validation)
+        beyond = write_beyond(cfg, out, prior_rows, trajectories, robustness_rows)
         figures = write_figures(cfg, out, results, icp)
         _atomic_text(out / "config.yaml", yaml.safe_dump(cfg.to_dict(), sort_keys=False))
         print(f"      {len(tables)} tables, {len(figures)} figures", flush=True)
     if notebooks:
-        with step("notebooks 01-06, executed headless"):
-            for nb in course_notebooks(1, 6):
+        with step("notebooks 01-08, executed headless"):
+            for nb in course_notebooks(1, 8):
                 print(f"      {nb.name}", flush=True)
                 execute_notebook(nb, out / "notebooks", cfg.name,
                                  env={"PCO_KITTI_ROOT": kitti_root} if kitti_root else None)
     with step("REPORT.md"):
-        report = write_report(cfg, out, tables, step.elapsed() / 60, device_name)
+        report = write_report(cfg, out, tables, step.elapsed() / 60, device_name, beyond)
         _link_latest(out)
     print(f"\nresults: {out} (also {results_root / 'latest'})\nreport:  {report}", flush=True)
     if publish_to:

@@ -735,3 +735,81 @@ def plot_seed_spread(runs: dict, sequences=None, metrics=("t_rel_m", "r_rel_deg"
     axes[0].figure.suptitle(title or "run-to-run spread: seeds (points), mean ± std (bars)")
     axes[0].figure.tight_layout()
     return axes[0].figure
+
+
+# --- beyond the paper: the learned prior (07) and the corruption curves (08) ------------
+
+METHOD_STYLE = {"deeppco": dict(color="tab:blue", marker="o"),
+                "kiss-icp": dict(color="tab:orange", marker="s"),
+                "kiss-icp + deeppco": dict(color="tab:green", marker="^"),
+                "deeppco augmented": dict(color="tab:purple", marker="D")}
+
+
+def plot_prior_trajectories(trajectories: dict[str, dict], names=None, width: float = 4.2):
+    """Top views of the study's drives (``pco.learned_prior.study``), one panel per drive:
+    the ground truth and each odometry."""
+    import matplotlib.pyplot as plt
+
+    names = list(names or trajectories)
+    fig, axes = plt.subplots(1, len(names), figsize=(width * len(names), width), squeeze=False)
+    for ax, name in zip(axes[0], names):
+        runs = trajectories[name]
+        plot_trajectories({"ground truth": runs["ground truth"],
+                           **{m: p for m, p in runs.items() if m != "ground truth"}},
+                          ax=ax, title=name)
+    fig.tight_layout()
+    return fig
+
+
+def plot_error_vs_skip(rows: list[dict], sequence: str, axes=None):
+    """KITTI t_err and registration failures against the frame skip, per method."""
+    import matplotlib.pyplot as plt
+
+    rows = [r for r in rows if r["drive"].startswith(f"{sequence},")]
+    if axes is None:
+        _, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    for method in dict.fromkeys(r["method"] for r in rows):
+        mine = sorted((r for r in rows if r["method"] == method), key=lambda r: r["skip"])
+        skips = [r["skip"] for r in mine]
+        style = METHOD_STYLE.get(method, {})
+        axes[0].plot(skips, [r["t_err_pct"] for r in mine], label=method, **style)
+        axes[1].plot(skips, [100 * r["failures"] / max(r["frames"] - 1, 1) for r in mine],
+                     label=method, **style)
+    axes[0].set(xlabel="every k-th scan kept", ylabel="KITTI t_err (%)", yscale="log",
+                title=f"drive {sequence}: drift against frame skip")
+    axes[1].set(xlabel="every k-th scan kept", ylabel="failed frames (% of pairs)",
+                title="registration failures (> 0.5 m or 2 deg)")
+    for ax in axes:
+        ax.set_xticks(sorted({r["skip"] for r in rows}))
+        ax.legend(fontsize=8)
+    axes[0].figure.tight_layout()
+    return axes[0].figure
+
+
+def plot_corruption_curves(rows: list[dict], kind: str, axes=None):
+    """t_rel and KITTI t_err against the level of one corruption, per method and drive
+    (``pco.robustness.study``); the first point of every curve is the clean scan."""
+    import matplotlib.pyplot as plt
+
+    rows = [r for r in rows if r["kind"] == kind]
+    levels = sorted({r["level"] for r in rows}, key=lambda v: -v if kind in ("beams", "fog") else v)
+    labels = ["clear" if np.isinf(v) else f"{v:g}" for v in levels]
+    if axes is None:
+        _, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    drives = list(dict.fromkeys(r["sequence"] for r in rows))
+    for method in dict.fromkeys(r["method"] for r in rows):
+        for seq, line in zip(drives, ("-", "--", ":")):
+            mine = {r["level"]: r for r in rows if r["method"] == method and r["sequence"] == seq}
+            x = [i for i, v in enumerate(levels) if v in mine]
+            for ax, key in zip(axes, ("t_rel_m", "t_err_pct")):
+                ax.plot(x, [mine[levels[i]][key] for i in x], ls=line,
+                        label=f"{method}, {seq}", **METHOD_STYLE.get(method, {}))
+    unit = rows[0]["unit"] if rows else ""
+    for ax, (label, scale) in zip(axes, (("t_rel (m)", "linear"), ("KITTI t_err (%)", "log"))):
+        ax.set_xticks(range(len(levels)), labels)
+        ax.set(xlabel=f"{kind} ({unit})", ylabel=label, yscale=scale)
+    axes[0].set_title(f"{kind}: translation RMSE per frame")
+    axes[1].set_title(f"{kind}: drift over 100-800 m segments")
+    axes[1].legend(fontsize=7, ncol=2)
+    axes[0].figure.tight_layout()
+    return axes[0].figure

@@ -29,3 +29,14 @@ train:
   standardize: true
 eval:
   segment_lengths: [5, 10, 15, 20]  # tiny drives are ~40 m: the devkit's 100-800 m would be empty
+# the beyond-the-paper notebooks 07 and 08 at tiny's size: fewer drives and levels
+prior:
+  skips: [1, 2, 3]
+  scenario_frames: 30               # like tiny's drives
+robustness:
+  sequences: ["10"]
+  noise: [0.1, 0.3]
+  dropout: [0.6, 0.9]
+  beams: [16]
+  fog: [30.0]
+  motion: [1]
