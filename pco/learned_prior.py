@@ -102,32 +102,29 @@ def deeppco_motions(model, drive: Drive) -> tuple[np.ndarray, float]:
     return from_6dof(pred), len(pred) / (time.perf_counter() - start)
 
 
-def compare(cfg: Config, model, drive: Drive, progress: bool = False) -> dict:
-    """method -> metrics (t_err %, r_err deg/100 m, t_rel m, failures, fps) and poses."""
-    from pco.baselines.icp import run_kiss_icp
+def icp_jobs(cfg: Config, drive: Drive, motions: np.ndarray) -> list[dict]:
+    """The two KISS-ICP runs of a drive (``run_kiss_icp_jobs``): its own constant-velocity
+    guess, and DeepPCO's ``motions`` as the guess."""
+    job = {"root": str(drive.cfg.data_root), "sequence": drive.sequence,
+           "frames": slice(None, None, drive.skip), "voxel_size": cfg.eval.icp_voxel_size,
+           "max_range": cfg.eval.icp_max_range}
+    return [job, {**job, "guesses": motions}]
+
+
+def score(cfg: Config, drive: Drive, poses: dict, fps: dict) -> dict:
+    """method -> metrics (t_err %, r_err deg/100 m, t_rel m, r_rel deg, failures, frames,
+    fps) and poses, of each method's trajectory (first pose at the ground truth's)."""
     from pco.evaluate import evaluate_trajectory
 
     scans = drive.scans()
-    gt = scans.poses
-    motions, model_fps = deeppco_motions(model, drive)
-    icp = dict(voxel_size=cfg.eval.icp_voxel_size, max_range=cfg.eval.icp_max_range,
-               progress=progress)
-    stats_cv, stats_guided = {}, {}
-    poses = {"deeppco": gt[0] @ _integrate(motions),
-             "kiss-icp": gt[0] @ run_kiss_icp(scans, stats=stats_cv, **icp),
-             "kiss-icp + deeppco": gt[0] @ run_kiss_icp(scans, stats=stats_guided,
-                                                       guesses=motions, **icp)}
-    fps = {"deeppco": model_fps, "kiss-icp": stats_cv["frames_per_s"],
-           # the guess costs one DeepPCO pass per frame on top of ICP
-           "kiss-icp + deeppco": 1.0 / (1.0 / stats_guided["frames_per_s"] + 1.0 / model_fps)}
-    out = {}
+    gt, out = scans.poses, {}
     for method in METHODS:
-        m = evaluate_trajectory(gt, poses[method], Tr=scans.Tr, lengths=cfg.eval.segment_lengths)
+        est = gt[0] @ poses[method]
+        m = evaluate_trajectory(gt, est, Tr=scans.Tr, lengths=cfg.eval.segment_lengths)
         out[method] = {"t_err_pct": m["t_err_pct"], "r_err_deg_per_100m": m["r_err_deg_per_100m"],
                        "t_rel_m": m["t_rel_m"], "r_rel_deg": m["r_rel_deg"],
-                       "failures": failures(gt, poses[method], cfg.prior.max_t_m,
-                                            cfg.prior.max_r_deg),
-                       "frames": len(gt), "fps": fps[method], "poses": poses[method]}
+                       "failures": failures(gt, est, cfg.prior.max_t_m, cfg.prior.max_r_deg),
+                       "frames": len(gt), "fps": fps[method], "poses": est}
     return out
 
 
@@ -142,28 +139,45 @@ def study(cfg: Config, run_dir: Path, progress: bool = False) -> tuple[list[dict
     """Every drive of ``drives(cfg)``: (table rows, {drive name: {method: poses}}).
 
     Each drive's result is kept in ``run_dir/prior/`` and reused while it is newer than
-    the run's weights and the drive's scans.
+    the run's weights and the drive's scans; the KISS-ICP runs still missing run two at a
+    time (``run_kiss_icp_jobs``: its frames per second are one process's, on one core).
     """
+    from pco.baselines.icp import run_kiss_icp_jobs
     from pco.runs import load_model
 
     folder = Path(run_dir) / "prior"
     folder.mkdir(exist_ok=True)
-    model, rows, trajectories = None, [], {}
-    for drive in drives(cfg, progress=progress):
+    every = drives(cfg, progress=progress)
+
+    def cached(drive):
+        path = folder / f"{drive.key}.json"
+        newer = max((Path(run_dir) / "best.pt").stat().st_mtime,
+                    drive.scans().files[-1].stat().st_mtime)
+        return path, path.is_file() and path.stat().st_mtime >= newer
+
+    todo = [d for d in every if not cached(d)[1]]
+    if todo:
+        model = load_model(run_dir)
+        motions = {d.name: deeppco_motions(model, d) for d in todo}
+        jobs = [job for d in todo for job in icp_jobs(cfg, d, motions[d.name][0])]
+        done = iter(run_kiss_icp_jobs(jobs, progress=progress))
+        for d in todo:
+            (own, own_stats), (guided, guided_stats) = next(done), next(done)
+            guess, model_fps = motions[d.name]
+            poses = {"deeppco": _integrate(guess), "kiss-icp": own, "kiss-icp + deeppco": guided}
+            # the guess costs one DeepPCO pass per frame on top of ICP
+            fps = {"deeppco": model_fps, "kiss-icp": own_stats["frames_per_s"],
+                   "kiss-icp + deeppco": 1 / (1 / guided_stats["frames_per_s"] + 1 / model_fps)}
+            result = score(cfg, d, poses, fps)
+            _write_json(cached(d)[0], {m: {**v, "poses": v["poses"].tolist()}
+                                       for m, v in result.items()})
+    rows, trajectories = [], {}
+    for drive in every:
+        result = json.loads(cached(drive)[0].read_text())
         scans = drive.scans()
-        cached = folder / f"{drive.key}.json"
-        newer = max((Path(run_dir) / "best.pt").stat().st_mtime, scans.files[-1].stat().st_mtime)
-        if cached.is_file() and cached.stat().st_mtime >= newer:
-            result = json.loads(cached.read_text())
-            for method in METHODS:
-                result[method]["poses"] = np.asarray(result[method]["poses"])
-        else:
-            model = model or load_model(run_dir)
-            result = compare(cfg, model, drive, progress=progress)
-            _write_json(cached, {m: {**v, "poses": v["poses"].tolist()} for m, v in result.items()})
         speed = np.linalg.norm(relative_poses(scans.poses)[:, :3, 3], axis=1)
-        trajectories[drive.name] = {m: result[m]["poses"] for m in METHODS}
-        trajectories[drive.name]["ground truth"] = scans.poses
+        trajectories[drive.name] = {"ground truth": scans.poses,
+                                    **{m: np.asarray(result[m]["poses"]) for m in METHODS}}
         for method in METHODS:
             r = result[method]
             rows.append({"drive": drive.name, "skip": drive.skip,

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from pco.config import Config
-from pco.corruptions import LEVELS, UNITS, Corruption, CorruptedSequence
+from pco.corruptions import LEVELS, UNITS, Corruption
 from pco.data.kitti import KittiOdometry
 
 METHODS = ("deeppco", "deeppco augmented", "kiss-icp")
@@ -56,17 +56,20 @@ def network_metrics(cfg: Config, model, sequence: str, corruption: Corruption | 
     return _scores(m)
 
 
-def icp_metrics(cfg: Config, sequence: str, corruption: Corruption | None,
-                progress: bool = False) -> dict:
-    """The same metrics of KISS-ICP on the same corrupted scans (its frames per second too)."""
-    from pco.baselines.icp import evaluate_icp, run_kiss_icp
+def icp_job(cfg: Config, sequence: str, corruption: Corruption | None) -> dict:
+    """The KISS-ICP run (``pco.baselines.icp.run_kiss_icp_jobs``) of one corrupted drive:
+    the same scans, corrupted with the same seeds, that DeepPCO's cache holds."""
+    return {"root": str(cfg.data_root), "sequence": sequence,
+            "frames": slice(0, frame_count(cfg, sequence)), "corruption": corruption,
+            "sensor": cfg.sensor, "voxel_size": cfg.eval.icp_voxel_size,
+            "max_range": cfg.eval.icp_max_range}
 
-    n = frame_count(cfg, sequence)
-    kitti = KittiOdometry(cfg.data_root, sequence, frames=slice(0, n))
-    scans = kitti if corruption is None else CorruptedSequence(kitti, corruption, cfg.sensor)
-    stats = {}
-    poses = run_kiss_icp(scans, voxel_size=cfg.eval.icp_voxel_size,
-                         max_range=cfg.eval.icp_max_range, progress=progress, stats=stats)
+
+def icp_metrics(cfg: Config, sequence: str, poses: np.ndarray, stats: dict) -> dict:
+    """The same scores of a KISS-ICP trajectory, and its frames per second."""
+    from pco.baselines.icp import evaluate_icp
+
+    kitti = KittiOdometry(cfg.data_root, sequence, frames=slice(0, frame_count(cfg, sequence)))
     m = evaluate_icp(kitti, poses=poses, lengths=cfg.eval.segment_lengths)
     return {**_scores(m), "fps": stats["frames_per_s"]}
 
@@ -75,16 +78,15 @@ def _scores(m: dict) -> dict:
     return {k: float(m[k]) for k in ("t_rel_m", "r_rel_deg", "t_err_pct", "r_err_deg_per_100m")}
 
 
-def _cached(path: Path, newer_than: float, compute) -> dict:
-    """``compute()``, kept as JSON at ``path`` while it is newer than ``newer_than``."""
-    if path.is_file() and path.stat().st_mtime >= newer_than:
-        return json.loads(path.read_text())
-    out = compute()
+def _fresh(path: Path, newer_than: float) -> bool:
+    return path.is_file() and path.stat().st_mtime >= newer_than
+
+
+def _write_json(path: Path, data: dict) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(out))
+    tmp.write_text(json.dumps(data))
     os.replace(tmp, path)
-    return out
 
 
 def study(cfg: Config, runs: dict[str, Path], progress: bool = False) -> list[dict]:
@@ -92,40 +94,46 @@ def study(cfg: Config, runs: dict[str, Path], progress: bool = False) -> list[di
 
     ``runs``: ``{"deeppco": run_dir, "deeppco augmented": run_dir}``. Each row's
     ``level`` is the corruption's; the clean drive is each kind's ``CLEAN`` level.
+    Scores are kept per run (``<run>/robustness/``) and for KISS-ICP in
+    ``runs/kiss-icp/robustness/``, reused while newer than the weights and the data;
+    the KISS-ICP runs still missing run two at a time (``run_kiss_icp_jobs``).
     """
+    from pco.baselines.icp import run_kiss_icp_jobs
     from pco.experiments import data_mtime
     from pco.runs import load_model
 
-    models, rows = {}, []
     corruptions = [None, *levels(cfg)]
+    plan = []  # (sequence, frames, corruption, its label, when its data changed)
     for sequence in cfg.robustness.sequences:
-        data = data_mtime(cfg, [sequence])
-        n = frame_count(cfg, sequence)
-        for corruption in corruptions:
-            name = "clean" if corruption is None else corruption.name
-            scores = {}
-            for method, run in runs.items():
-                weights = Path(run) / "best.pt"
+        data, n = data_mtime(cfg, [sequence]), frame_count(cfg, sequence)
+        plan += [(sequence, n, c, "clean" if c is None else c.name, data) for c in corruptions]
 
-                def compute(method=method, run=run):
-                    if method not in models:
-                        models[method] = load_model(run)
-                    return network_metrics(cfg, models[method], sequence, corruption)
+    def icp_file(sequence, n, name):
+        return (cfg.runs_dir / "kiss-icp" / "robustness"
+                / f"{Path(cfg.data_root).name}-{sequence}-{n}-{name}.json")
 
-                scores[method] = _cached(Path(run) / "robustness" / f"{sequence}-{n}-{name}.json",
-                                         max(weights.stat().st_mtime, data), compute)
-            scores["kiss-icp"] = _cached(
-                cfg.runs_dir / "kiss-icp" / "robustness" /
-                f"{Path(cfg.data_root).name}-{sequence}-{n}-{name}.json", data,
-                lambda: icp_metrics(cfg, sequence, corruption, progress))
-            kinds = LEVELS if corruption is None else [corruption.kind]
-            for kind in kinds:  # the clean drive is the first point of every curve
-                level = CLEAN[kind] if corruption is None else corruption.level
-                for method in METHODS:
-                    if method in scores:
-                        rows.append({"kind": kind, "level": level, "unit": UNITS[kind],
-                                     "method": method, "sequence": sequence, "frames": n,
-                                     **scores[method]})
+    todo = [p for p in plan if not _fresh(icp_file(*p[:2], p[3]), p[4])]
+    done = run_kiss_icp_jobs([icp_job(cfg, seq, c) for seq, _, c, _, _ in todo],
+                             progress=progress)
+    for (seq, n, _, name, _), (poses, stats) in zip(todo, done):
+        _write_json(icp_file(seq, n, name), icp_metrics(cfg, seq, poses, stats))
+
+    models, rows = {}, []
+    for sequence, n, corruption, name, data in plan:
+        scores = {"kiss-icp": json.loads(icp_file(sequence, n, name).read_text())}
+        for method, run in runs.items():
+            path = Path(run) / "robustness" / f"{sequence}-{n}-{name}.json"
+            if not _fresh(path, max((Path(run) / "best.pt").stat().st_mtime, data)):
+                if method not in models:
+                    models[method] = load_model(run)
+                _write_json(path, network_metrics(cfg, models[method], sequence, corruption))
+            scores[method] = json.loads(path.read_text())
+        kinds = LEVELS if corruption is None else [corruption.kind]
+        for kind in kinds:  # the clean drive is the first point of every curve
+            level = CLEAN[kind] if corruption is None else corruption.level
+            rows += [{"kind": kind, "level": level, "unit": UNITS[kind], "method": method,
+                      "sequence": sequence, "frames": n, **scores[method]}
+                     for method in METHODS if method in scores]
     return rows
 
 

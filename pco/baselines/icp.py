@@ -150,3 +150,52 @@ def evaluate_icp(sequence: KittiOdometry, poses: np.ndarray | None = None,
     out = evaluate_trajectory(sequence.poses, est, Tr=sequence.Tr, lengths=lengths)
     out.update(poses=est, frames_per_s=stats["frames_per_s"])
     return out
+
+
+def _icp_job(job: dict) -> tuple[np.ndarray, dict]:
+    """Worker: read the job's scans (corrupted if asked) and run KISS-ICP on one core."""
+    from pco.corruptions import CorruptedSequence
+
+    scans = KittiOdometry(job["root"], job["sequence"], frames=job.get("frames"))
+    if job.get("corruption") is not None:
+        scans = CorruptedSequence(scans, job["corruption"], job.get("sensor"))
+    stats = {}
+    poses = run_kiss_icp(scans, voxel_size=job.get("voxel_size"),
+                         max_range=job.get("max_range", 100.0), threads=1, progress=False,
+                         stats=stats, guesses=job.get("guesses"))
+    return poses, stats
+
+
+def run_kiss_icp_jobs(jobs: list[dict], workers: int | None = None,
+                      progress: bool = False) -> list[tuple[np.ndarray, dict]]:
+    """Several KISS-ICP odometries at once, one process and one thread each (KISS-ICP gains
+    little from a second thread here, a second process doubles the frames per second).
+
+    A job: ``root``, ``sequence``, optional ``frames`` (a slice), ``corruption`` and
+    ``sensor`` (``pco.corruptions``), ``guesses``, ``voxel_size``, ``max_range``. Returns
+    (poses, stats) per job, in order; ``stats["frames_per_s"]`` is one process's.
+    """
+    import multiprocessing
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+
+    from tqdm.auto import tqdm
+
+    workers = min(workers or os.cpu_count() or 1, len(jobs))
+    bar = tqdm(total=len(jobs), desc="KISS-ICP runs", unit="run", disable=not progress)
+    try:
+        if workers <= 1:
+            out = []
+            for job in jobs:
+                out.append(_icp_job(job))
+                bar.update()
+            return out
+        ctx = multiprocessing.get_context("fork" if "fork" in
+                                          multiprocessing.get_all_start_methods() else "spawn")
+        with ProcessPoolExecutor(workers, mp_context=ctx) as pool:
+            futures = [pool.submit(_icp_job, job) for job in jobs]
+            for f in futures:
+                f.add_done_callback(lambda _: bar.update())
+            return [f.result() for f in futures]
+    finally:
+        bar.close()
