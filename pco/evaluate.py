@@ -92,7 +92,7 @@ def relative_rmse(gt_rel_6dof, est_rel_6dof) -> dict[str, float]:
 def mean_motion_prediction(train_targets, n: int) -> np.ndarray:
     """The mean-motion predictor: the training set's mean 6-DoF target for each of n pairs.
 
-    The floor any learned model must beat (issue 5): it knows the average speed and
+    The floor any learned model must beat: it knows the average speed and
     turn rate of the training drives and nothing about the scans.
     """
     y = np.asarray(train_targets, dtype=np.float64).reshape(-1, 6)

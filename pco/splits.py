@@ -7,7 +7,7 @@ starting there for DeepVO):
 
 - ``tail_split``: the last ``val_fraction`` of every training sequence is held
   out to choose the best epoch. Test scores swing between epochs, so the best
-  epoch on held-out data is kept rather than the last one (issue 5).
+  epoch on held-out data is kept rather than the last one.
 - ``kfold_splits``: k folds for cross-validation (the paper used 8, Section V-B).
   With at least k sequences a fold is a set of whole sequences, so that no drive
   is both seen and scored; with fewer, a fold is a contiguous block of frames
