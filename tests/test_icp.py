@@ -158,7 +158,12 @@ def test_a_ground_truth_guess_gives_kiss_icp_at_least_its_own_accuracy():
     assert _errors(gt, run_kiss_icp(scans, guesses=wrong, **options)).min() > 1.0
 
 
-def test_guesses_of_the_wrong_shape_are_refused(street_drive):
+def test_guesses_of_the_wrong_shape_are_refused_and_nearly_orthogonal_ones_taken(street_drive):
     scans, gt = street_drive
+    # rotations 1e-12 off orthogonal (poses read back from text) abort Sophus unless fixed
+    guesses = relative_poses(gt) + 1e-12 * np.random.default_rng(0).normal(size=(len(gt) - 1, 4, 4))
+    est = run_kiss_icp(scans[:4], guesses=guesses[:3], voxel_size=1.0, max_range=50.0,
+                       progress=False)
+    assert np.isfinite(est).all()
     with pytest.raises(IcpError, match=r"guesses: shape \(3, 4, 4\)"):
         run_kiss_icp(scans, guesses=np.tile(np.eye(4), (3, 1, 1)), progress=False)

@@ -91,6 +91,12 @@ def run_kiss_icp(sequence, voxel_size: float | None = None, max_range: float = 1
                            f"relative pose per pair of the {n} scans")
         if not np.isfinite(guesses).all():
             raise IcpError("guesses: hold NaN or inf")
+        # KISS-ICP (Sophus) aborts the process on a rotation a few 1e-13 off orthogonal, as
+        # poses read back from KITTI's text files are: take each one's nearest rotation
+        u, _, vt = np.linalg.svd(guesses[:, :3, :3])
+        u[np.linalg.det(u @ vt) < 0, :, -1] *= -1  # a rotation, not a reflection
+        guesses = guesses.copy()
+        guesses[:, :3, :3] = u @ vt
     poses = np.empty((n, 4, 4))
     name = getattr(sequence, "sequence", "scans")
     bar = None
