@@ -1,4 +1,4 @@
-# The two commands of the README (`make reproduce`, `make test`) plus `make lab`.
+# The two commands of the README (`make reproduce`, `make test`) plus `make lab` and `make book`.
 # Each bootstraps .venv from environment/requirements.txt when it is missing or stale.
 PYTHON ?= python3
 VENV   := .venv
@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.installed
 PROFILE ?= quick
 export VTK_DEFAULT_OPENGL_WINDOW ?= vtkEGLRenderWindow
 
-.PHONY: setup test reproduce dry-run lab bench clean
+.PHONY: setup test reproduce dry-run lab book bench clean
 
 setup: $(STAMP)
 
@@ -35,6 +35,11 @@ dry-run: $(STAMP)
 
 lab: $(STAMP)
 	PCO_PROFILE=$(PROFILE) $(VENV)/bin/jupyter lab notebooks/
+
+# the course as a static site from the committed quick run (executed notebooks + report);
+# executes nothing, needs no network; the last line names the site
+book: $(STAMP)
+	$(PY) docs/book/build.py --results docs/results/quick --out build/book
 
 bench: $(STAMP)
 	for b in benchmarks/bench_*.py; do $(PY) $$b || exit 1; done
