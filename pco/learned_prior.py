@@ -63,7 +63,7 @@ def drives(cfg: Config, progress: bool = False) -> list[Drive]:
     (simulated here if missing, with the profile's sensor and seed)."""
     from pco.data.synthetic import simulate
 
-    out = [Drive(f"{seq}, every {_nth(k)} scan" if k > 1 else f"{seq}, every scan", cfg, seq, k)
+    out = [Drive(f"{seq}, every {ordinal(k)} scan" if k > 1 else f"{seq}, every scan", cfg, seq, k)
            for seq in cfg.prior.sequences for k in cfg.prior.skips]
     for scenario in cfg.prior.scenarios:
         root = scenario_root(cfg, scenario)
@@ -75,8 +75,9 @@ def drives(cfg: Config, progress: bool = False) -> list[Drive]:
     return out
 
 
-def _nth(k: int) -> str:
-    return f"{k}{'nd' if k == 2 else 'rd' if k == 3 else 'th'}"
+def ordinal(k: int) -> str:
+    """2 -> 2nd, 3 -> 3rd, 5 -> 5th."""
+    return f"{k}{ {1: 'st', 2: 'nd', 3: 'rd'}.get(k % 10 if k % 100 not in (11, 12, 13) else 0, 'th')}"
 
 
 def frame_errors(gt_poses: np.ndarray, est_poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

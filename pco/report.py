@@ -307,7 +307,7 @@ def write_beyond(cfg, out: Path, prior_rows: list[dict], trajectories: dict,
     import pandas as pd
 
     from pco import viz
-    from pco.learned_prior import failing_skip
+    from pco.learned_prior import failing_skip, ordinal
     from pco.robustness import breaking_level
 
     tables = {"prior": pd.DataFrame(prior_rows).round(4),
@@ -321,7 +321,7 @@ def write_beyond(cfg, out: Path, prior_rows: list[dict], trajectories: dict,
     for seq in cfg.prior.sequences:
         skips = {m: failing_skip(prior_rows, seq, m) for m in ("kiss-icp", "kiss-icp + deeppco")}
         largest = max(cfg.prior.skips)
-        said = {m: (f"from every {k}th scan on" if k else f"at no skip up to {largest}")
+        said = {m: (f"from every {ordinal(k)} scan on" if k else f"at no skip up to {largest}")
                 for m, k in skips.items()}
         findings.append(f"Drive {seq} with dropped scans: KISS-ICP with its constant-velocity "
                         f"guess fails a frame {said['kiss-icp']}; with DeepPCO's guess "

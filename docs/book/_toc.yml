@@ -8,4 +8,6 @@ chapters:
   - file: 04-training
   - file: 05-evaluation
   - file: 06-ablations
+  - file: 07-learned-prior
+  - file: 08-robustness
   - file: REPORT

@@ -187,6 +187,8 @@ def run_kiss_icp_jobs(jobs: list[dict], workers: int | None = None,
 
     from tqdm.auto import tqdm
 
+    if not jobs:
+        return []
     workers = min(workers or os.cpu_count() or 1, len(jobs))
     bar = tqdm(total=len(jobs), desc="KISS-ICP runs", unit="run", disable=not progress)
     try:

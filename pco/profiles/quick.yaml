@@ -44,3 +44,13 @@ recipes:
   pointgrid:                        # float32 (3-D convs), as PointNet
     reverse_aug: false
     mirror_aug: false
+# beyond the paper (notebooks 07, 08): sizes that keep both under ~6 minutes here (KISS-ICP
+# runs two at a time at ~8-23 frames/s each); the paper profile studies every level
+prior:
+  scenario_frames: 150              # 120-180 m: a few 100 m devkit segments each
+robustness:
+  noise: [0.05, 0.1, 0.3]
+  dropout: [0.6, 0.9]
+  beams: [32, 16]
+  fog: [60.0, 30.0]
+  motion: [1]
