@@ -311,7 +311,9 @@ def write_beyond(cfg, out: Path, prior_rows: list[dict], trajectories: dict,
     from pco.robustness import breaking_level
 
     tables = {"prior": pd.DataFrame(prior_rows).round(4),
-              "robustness": pd.DataFrame(robustness_rows).drop(columns=["unit"]).round(4)}
+              # the networks' speed is not what this study measures: no fps column
+              "robustness": pd.DataFrame(robustness_rows).drop(columns=["unit", "fps"],
+                                                               errors="ignore").round(4)}
     for name, df in tables.items():
         (out / "tables").mkdir(parents=True, exist_ok=True)
         _atomic_text(out / "tables" / f"{name}.csv", df.to_csv(index=False))

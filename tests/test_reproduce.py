@@ -14,7 +14,7 @@ from pco.config import PROJECT_ROOT
 TABLES = ["table_i", "table_i_paper", "table_ii", "table_ii_paper", "table_iii", "table_iii_paper",
           "kitti_metric", "kitti_metric_paper", "table_ii_runs_translation_subnet",
           "table_ii_runs_flownet_subnet", "table_i_validation", "test_drive_halves", "drives"]
-NOTEBOOKS = [f"{p.stem}" for p in sorted((PROJECT_ROOT / "notebooks").glob("0[1-6]-*.ipynb"))]
+NOTEBOOKS = [f"{p.stem}" for p in sorted((PROJECT_ROOT / "notebooks").glob("0[1-8]-*.ipynb"))]
 
 
 @pytest.fixture(scope="module")
@@ -54,8 +54,9 @@ def _bytes(folder: Path) -> int:
 
 def test_every_step_is_reported(results):
     _, stdout = results
-    steps = ("[1/7] data", "[2/7] encoded caches", "[3/7] training", "[4/7] evaluation",
-             "[6/7] notebooks", "[7/7] REPORT.md")
+    steps = ("[1/8] data", "[2/8] encoded caches", "[3/8] training", "[4/8] evaluation",
+             "[5/8] beyond the paper", "[6/8] tables and figures", "[7/8] notebooks",
+             "[8/8] REPORT.md")
     for step in steps:
         assert step in stdout
     # the first screen comes before any step: device, disk, the plan and its estimate
@@ -172,6 +173,31 @@ def test_figures_notebooks_report(results):
                     "What each model was trained with"):
         assert section in report, section
     assert (folder / "config.yaml").is_file()
+
+
+def test_the_beyond_the_paper_studies_are_in_the_report(results):
+    from pco.config import load_config
+    from pco.corruptions import LEVELS
+    from pco.learned_prior import METHODS
+
+    folder, _ = results
+    cfg = load_config("tiny")
+    prior = pd.read_csv(folder / "tables" / "prior.csv")
+    drives = len(cfg.prior.sequences) * len(cfg.prior.skips) + len(cfg.prior.scenarios)
+    assert len(prior) == drives * len(METHODS)
+    assert np.isfinite(prior[["t_rel_m", "t_err_pct", "failures", "fps"]].to_numpy()).all()
+    # with every scan kept, KISS-ICP is the better odometry: the guided run's rows are its own
+    one = prior[prior.skip == 1].groupby("method").t_err_pct.mean()
+    assert one["kiss-icp"] < one["deeppco"]
+    robust = pd.read_csv(folder / "tables" / "robustness.csv")
+    levels = sum(len(getattr(cfg.robustness, k)) for k in LEVELS) + len(LEVELS)  # + clean each
+    assert len(robust) == 3 * levels * len(cfg.robustness.sequences)
+    assert np.isfinite(robust.t_rel_m).all() and set(robust.kind) == set(LEVELS)
+    figures = {p.name for p in (folder / "figures" / "beyond").glob("*.png")}
+    assert {"prior_trajectories.png", *(f"corruption_{k}.png" for k in LEVELS),
+            *(f"error_vs_skip_{s}.png" for s in cfg.prior.sequences)} <= figures
+    report = (folder / "REPORT.md").read_text()
+    assert "## Beyond the paper" in report and "KISS-ICP with its constant-velocity" in report
 
 
 def _tiny_in(home, monkeypatch):
