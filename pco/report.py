@@ -322,22 +322,32 @@ def write_beyond(cfg, out: Path, prior_rows: list[dict], trajectories: dict,
     findings = []
     for seq in cfg.prior.sequences:
         skips = {m: failing_skip(prior_rows, seq, m) for m in ("kiss-icp", "kiss-icp + deeppco")}
-        largest = max(cfg.prior.skips)
-        said = {m: (f"from every {ordinal(k)} scan on" if k else f"at no skip up to {largest}")
+        said = {m: (f"from every {ordinal(k)} scan kept on" if k else
+                    f"at no skip up to every {ordinal(max(cfg.prior.skips))} scan")
                 for m, k in skips.items()}
-        findings.append(f"Drive {seq} with dropped scans: KISS-ICP with its constant-velocity "
-                        f"guess fails a frame {said['kiss-icp']}; with DeepPCO's guess "
-                        f"{said['kiss-icp + deeppco']}.")
+        findings.append(f"Learned prior (07), drive {seq} with dropped scans: KISS-ICP with its "
+                        f"constant-velocity guess fails a frame {said['kiss-icp']}; started "
+                        f"from DeepPCO's pose, {said['kiss-icp + deeppco']}.")
         _save_fig(viz.plot_error_vs_skip(prior_rows, seq), figures / f"error_vs_skip_{seq}.png")
     names = [d for d in trajectories if not d.endswith("every scan")]
     _save_fig(viz.plot_prior_trajectories(trajectories, names[-4:]),
               figures / "prior_trajectories.png")
+    first = []
     for kind in dict.fromkeys(r["kind"] for r in robustness_rows):
-        broke = breaking_level(robustness_rows, kind)
-        findings.append(f"{kind}: t_rel doubles from its clean value at " + ", ".join(
-            f"{m} {'never' if lv is None else f'{lv:g}'}" for m, lv in broke.items()) + ".")
+        broke = {m: lv for m, lv in breaking_level(robustness_rows, kind).items() if lv is not None}
+        unit = next(r["unit"] for r in robustness_rows if r["kind"] == kind)
+        if broke:  # the method whose t_rel doubles at the mildest level
+            order = sorted({r["level"] for r in robustness_rows if r["kind"] == kind},
+                           key=lambda v: -v if kind in ("beams", "fog") else v)
+            m = min(broke, key=lambda m: order.index(broke[m]))
+            first.append(f"{kind}: {m} first ({broke[m]:g} {unit})")
+        else:
+            first.append(f"{kind}: none at the levels studied")
         _save_fig(viz.plot_corruption_curves(robustness_rows, kind),
                   figures / f"corruption_{kind}.png")
+    findings.append("Robustness (08), the method whose t_rel doubles from its clean value at the "
+                    "mildest level: " + "; ".join(first) + ".")
+    _atomic_text(out / "tables" / "findings.md", "\n".join(f"- {f}" for f in findings) + "\n")
     return {"tables": tables, "findings": findings,
             "figures": sorted(figures.glob("*.png"))}
 
@@ -451,7 +461,10 @@ def readme_results(folder: Path) -> str:
              "Validation tails (what every choice was made on):", "",
              (tables / "table_i_validation.md").read_text().strip(), "",
              "Test drives (reported as they came, never used to decide):", "",
-             (tables / "table_i.md").read_text().strip(), "", README_BLOCK[1]]
+             (tables / "table_i.md").read_text().strip(), ""]
+    if (tables / "findings.md").is_file():  # notebooks 07 and 08
+        parts += ["Beyond the paper:", "", (tables / "findings.md").read_text().strip(), ""]
+    parts += [README_BLOCK[1]]
     return "\n".join(parts)
 
 

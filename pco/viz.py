@@ -751,13 +751,18 @@ def plot_prior_trajectories(trajectories: dict[str, dict], names=None, width: fl
     import matplotlib.pyplot as plt
 
     names = list(names or trajectories)
-    fig, axes = plt.subplots(1, len(names), figsize=(width * len(names), width), squeeze=False)
+    fig, axes = plt.subplots(1, len(names), figsize=(width * len(names), width + 0.6),
+                             squeeze=False)
     for ax, name in zip(axes[0], names):
         runs = trajectories[name]
         plot_trajectories({"ground truth": runs["ground truth"],
                            **{m: p for m, p in runs.items() if m != "ground truth"}},
                           ax=ax, title=name)
-    fig.tight_layout()
+        ax.set_aspect("equal", adjustable="datalim")  # square panels, metres equal both ways
+        ax.get_legend().remove()
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=9)
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
     return fig
 
 
@@ -809,7 +814,7 @@ def plot_corruption_curves(rows: list[dict], kind: str, axes=None):
         ax.set_xticks(range(len(levels)), labels)
         ax.set(xlabel=f"{kind} ({unit})", ylabel=label, yscale=scale)
     axes[0].set_title(f"{kind}: translation RMSE per frame")
-    axes[1].set_title(f"{kind}: drift over 100-800 m segments")
+    axes[1].set_title(f"{kind}: drift over the devkit's segments")
     axes[1].legend(fontsize=7, ncol=2)
     axes[0].figure.tight_layout()
     return axes[0].figure
