@@ -57,8 +57,8 @@ def sources(results: Path) -> dict[str, Path]:
     if (results / "REPORT.md").exists():
         files["REPORT.md"] = results / "REPORT.md"
     for folder in ("figures", "tables"):
-        for f in sorted((results / folder).glob("*")):
-            files[f"{folder}/{f.name}"] = f
+        for f in sorted(p for p in (results / folder).rglob("*") if p.is_file()):
+            files[f"{folder}/{f.relative_to(results / folder).as_posix()}"] = f
     for nb in sorted((results / "notebooks").glob("*.ipynb")):
         files[nb.name] = nb
     for name in toc_files(BOOK / "_toc.yml"):
