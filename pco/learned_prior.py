@@ -95,9 +95,10 @@ def failures(gt_poses, est_poses, max_t_m: float = 0.5, max_r_deg: float = 2.0) 
 def deeppco_motions(model, drive: Drive) -> tuple[np.ndarray, float]:
     """DeepPCO's relative pose of each consecutive pair of the drive (as 4x4), and its
     pairs per second (the forward passes on the encoded cache)."""
+    from pco.dataset import build_cache
     from pco.experiments import predict_sequence
 
-    predict_sequence(model, drive.cfg, "deeppco", drive.sequence, skip=drive.skip)  # cache
+    build_cache(drive.cfg, "panoramic", [drive.sequence])  # encoding is not timed
     start = time.perf_counter()
     pred = predict_sequence(model, drive.cfg, "deeppco", drive.sequence, skip=drive.skip)
     return from_6dof(pred), len(pred) / (time.perf_counter() - start)
@@ -194,10 +195,15 @@ def _write_json(path: Path, data: dict) -> None:
     os.replace(tmp, path)
 
 
-def failing_skip(rows: list[dict], sequence: str, method: str) -> int | None:
-    """The smallest frame skip at which ``method`` has a registration failure on the
-    skip sweep of ``sequence`` (None: none up to the largest skip studied)."""
-    mine = sorted((r for r in rows if r["method"] == method
-                   and r["drive"].startswith(f"{sequence},")), key=lambda r: r["skip"])
-    return next((r["skip"] for r in mine if r["failures"] > 0), None)
+def failures_by_skip(rows: list[dict], sequence: str, method: str) -> dict[int, int]:
+    """skip -> registration failures of ``method`` on the skip sweep of ``sequence``."""
+    return {r["skip"]: r["failures"] for r in sorted(rows, key=lambda r: r["skip"])
+            if r["method"] == method and r["drive"].startswith(f"{sequence},")}
 
+
+def failing_skip(rows: list[dict], sequence: str, method: str) -> int | None:
+    """The smallest frame skip at which ``method`` fails more frames than with every scan
+    kept on the skip sweep of ``sequence`` (None: at no skip studied)."""
+    counts = failures_by_skip(rows, sequence, method)
+    base = counts.get(1, 0)
+    return next((k for k, n in counts.items() if k > 1 and n > base), None)

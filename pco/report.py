@@ -82,6 +82,25 @@ def execute_notebook(path: Path, out_dir: Path, profile: str, timeout: int = 360
 
 # --- the reproduction ---------------------------------------------------------------------
 
+def notebook_times(folder: Path):
+    """Minutes each executed notebook in ``folder`` took: the sum of its cells' execution
+    (the timestamps nbclient records in each cell's metadata)."""
+    import nbformat
+    import pandas as pd
+
+    rows = {}
+    for path in sorted(Path(folder).glob("*.ipynb")):
+        seconds = 0.0
+        for cell in nbformat.read(path, as_version=4).cells:
+            timing = cell.get("metadata", {}).get("execution", {})
+            start, end = timing.get("iopub.execute_input"), timing.get("shell.execute_reply")
+            if start and end:
+                seconds += (datetime.fromisoformat(end.replace("Z", "+00:00"))
+                            - datetime.fromisoformat(start.replace("Z", "+00:00"))).total_seconds()
+        rows[path.stem] = {"minutes": round(seconds / 60, 2)}
+    return pd.DataFrame(rows).T.rename_axis("notebook")
+
+
 class ReproduceError(RuntimeError):
     """A step of the reproduction failed; the message names the step."""
 
@@ -307,7 +326,7 @@ def write_beyond(cfg, out: Path, prior_rows: list[dict], trajectories: dict,
     import pandas as pd
 
     from pco import viz
-    from pco.learned_prior import failing_skip, ordinal
+    from pco.learned_prior import failing_skip, failures_by_skip, ordinal
     from pco.robustness import breaking_level
 
     tables = {"prior": pd.DataFrame(prior_rows).round(4),
@@ -321,13 +340,15 @@ def write_beyond(cfg, out: Path, prior_rows: list[dict], trajectories: dict,
     figures = out / "figures" / "beyond"
     findings = []
     for seq in cfg.prior.sequences:
-        skips = {m: failing_skip(prior_rows, seq, m) for m in ("kiss-icp", "kiss-icp + deeppco")}
-        said = {m: (f"from every {ordinal(k)} scan kept on" if k else
-                    f"at no skip up to every {ordinal(max(cfg.prior.skips))} scan")
-                for m, k in skips.items()}
-        findings.append(f"Learned prior (07), drive {seq} with dropped scans: KISS-ICP with its "
-                        f"constant-velocity guess fails a frame {said['kiss-icp']}; started "
-                        f"from DeepPCO's pose, {said['kiss-icp + deeppco']}.")
+        counts = {m: failures_by_skip(prior_rows, seq, m) for m in ("kiss-icp", "kiss-icp + deeppco")}
+        start = {m: failing_skip(prior_rows, seq, m) for m in counts}
+        said = {m: ", ".join(str(n) for n in counts[m].values())
+                + (f" (more than with every scan from every {ordinal(start[m])} scan on)"
+                   if start[m] else " (never more than with every scan)") for m in counts}
+        findings.append(f"Learned prior (07), drive {seq} with every k-th scan kept, k = "
+                        f"{', '.join(str(k) for k in counts['kiss-icp'])}: registration failures "
+                        f"of KISS-ICP with its constant-velocity guess {said['kiss-icp']}; "
+                        f"started from DeepPCO's pose {said['kiss-icp + deeppco']}.")
         _save_fig(viz.plot_error_vs_skip(prior_rows, seq), figures / f"error_vs_skip_{seq}.png")
     names = [d for d in trajectories if not d.endswith("every scan")]
     _save_fig(viz.plot_prior_trajectories(trajectories, names[-4:]),
@@ -462,6 +483,10 @@ def readme_results(folder: Path) -> str:
              (tables / "table_i_validation.md").read_text().strip(), "",
              "Test drives (reported as they came, never used to decide):", "",
              (tables / "table_i.md").read_text().strip(), ""]
+    if (tables / "notebook_times.md").is_file():
+        parts += ["Each notebook's time in this run (on a 2-core CPU, the trainings already done "
+                  "by the reproduction; on tiny each takes seconds to a minute):", "",
+                  (tables / "notebook_times.md").read_text().strip(), ""]
     if (tables / "findings.md").is_file():  # notebooks 07 and 08
         parts += ["Beyond the paper:", "", (tables / "findings.md").read_text().strip(), ""]
     parts += [README_BLOCK[1]]
@@ -618,6 +643,9 @@ def reproduce(profile: str | None = None, kitti_root: str | None = None, fresh: 
                 print(f"      {nb.name}", flush=True)
                 execute_notebook(nb, out / "notebooks", cfg.name,
                                  env={"PCO_KITTI_ROOT": kitti_root} if kitti_root else None)
+            times = notebook_times(out / "notebooks")
+            _atomic_text(out / "tables" / "notebook_times.md", times.to_markdown())
+            _atomic_text(out / "tables" / "notebook_times.csv", times.to_csv())
     with step("REPORT.md"):
         report = write_report(cfg, out, tables, step.elapsed() / 60, device_name, beyond)
         _link_latest(out)

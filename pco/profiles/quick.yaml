@@ -8,7 +8,7 @@ sensor:
   azimuth_steps: 1024               # ~60k returns: two per pixel of a 16x512 image
 encoding:
   height: 16
-  width: 512                        # 0.7 deg columns: val t_rel 0.113 m, 256: 0.170 (README)
+  width: 512                        # 0.7 deg columns: val t_rel 0.117/0.109 m, 256: 0.206/0.134 (README)
   max_range: 40.0                   # m: 0.16 m per depth level (120 m: 0.47 m); see below
   pointnet_points: 512
   grid_size: [32, 32, 8]
@@ -44,10 +44,11 @@ recipes:
   pointgrid:                        # float32 (3-D convs), as PointNet
     reverse_aug: false
     mirror_aug: false
-# beyond the paper (notebooks 07, 08): sizes that keep both under ~6 minutes here (KISS-ICP
-# runs two at a time at ~8-23 frames/s each); the paper profile studies every level
+# beyond the paper (notebooks 07, 08): fewer corruption levels than the paper profile's, to keep
+# both to minutes here (KISS-ICP runs two at a time at ~8-23 frames/s each)
 prior:
-  scenario_frames: 150              # 120-180 m: a few 100 m devkit segments each
+  skips: [1, 2, 3, 4, 5, 6, 8, 10]  # 0.7 to 7 m per frame on drive 10
+  scenario_frames: 200              # 130-230 m: at least one 100 m devkit segment each
 robustness:
   noise: [0.05, 0.1, 0.3]
   dropout: [0.6, 0.9]
