@@ -77,7 +77,8 @@ def drives(cfg: Config, progress: bool = False) -> list[Drive]:
 
 def ordinal(k: int) -> str:
     """2 -> 2nd, 3 -> 3rd, 5 -> 5th."""
-    return f"{k}{ {1: 'st', 2: 'nd', 3: 'rd'}.get(k % 10 if k % 100 not in (11, 12, 13) else 0, 'th')}"
+    last = k % 10 if k % 100 not in (11, 12, 13) else 0  # 11th, 12th, 13th
+    return f"{k}{ {1: 'st', 2: 'nd', 3: 'rd'}.get(last, 'th')}"
 
 
 def frame_errors(gt_poses: np.ndarray, est_poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -340,7 +340,8 @@ def write_beyond(cfg, out: Path, prior_rows: list[dict], trajectories: dict,
     figures = out / "figures" / "beyond"
     findings = []
     for seq in cfg.prior.sequences:
-        counts = {m: failures_by_skip(prior_rows, seq, m) for m in ("kiss-icp", "kiss-icp + deeppco")}
+        counts = {m: failures_by_skip(prior_rows, seq, m)
+                  for m in ("kiss-icp", "kiss-icp + deeppco")}
         start = {m: failing_skip(prior_rows, seq, m) for m in counts}
         said = {m: ", ".join(str(n) for n in counts[m].values())
                 + (f" (more than with every scan from every {ordinal(start[m])} scan on)"

@@ -38,6 +38,33 @@ def shared_kitti() -> Path:
     return SHARED_KITTI
 
 
+@pytest.fixture
+def progress_bars(monkeypatch):
+    """``progress_bars(jupyter)``: every tqdm.auto bar made afterwards is recorded (its keywords)
+    and none drawn, in a notebook's kernel (``jupyter``) or in a log (stderr not a terminal)."""
+    import sys
+
+    import tqdm.auto
+
+    bars = []
+
+    class Bar(tqdm.auto.tqdm):
+        def __init__(self, *args, **kwargs):
+            bars.append(kwargs)
+            super().__init__(*args, **{**kwargs, "disable": True})
+
+    def where(jupyter: bool) -> list[dict]:
+        monkeypatch.setattr(tqdm.auto, "tqdm", Bar)
+        monkeypatch.setattr(sys.stderr, "isatty", lambda: False, raising=False)
+        if jupyter:  # what a notebook's kernel has imported
+            monkeypatch.setitem(sys.modules, "ipykernel", sys.modules.get("ipykernel") or object())
+        else:
+            monkeypatch.delitem(sys.modules, "ipykernel", raising=False)
+        return bars
+
+    return where
+
+
 def pytest_terminal_summary(terminalreporter):
     """Say plainly which tests did not run because ../shared/kitti (real ground truth) is absent."""
     skipped = terminalreporter.stats.get("skipped", [])

@@ -61,25 +61,9 @@ def test_cache_holds_every_scan_encoded_and_the_poses(cfg, tmp_path):
 
 @pytest.mark.parametrize("jupyter, progress, shown", [
     (True, None, True), (False, None, False), (True, False, False), (False, True, True)])
-def test_encoding_shows_its_bar_in_jupyter_not_in_a_log(cfg, tmp_path, monkeypatch, jupyter,
-                                                       progress, shown):
-    import sys
-
-    import tqdm.auto
-
-    bars = []
-
-    class Bar(tqdm.auto.tqdm):
-        def __init__(self, *args, **kwargs):
-            bars.append(kwargs)
-            super().__init__(*args, **{**kwargs, "disable": True})
-
-    monkeypatch.setattr(tqdm.auto, "tqdm", Bar)
-    monkeypatch.setattr(sys.stderr, "isatty", lambda: False, raising=False)  # a log, not a tty
-    if jupyter:  # what a notebook's kernel has imported
-        monkeypatch.setitem(sys.modules, "ipykernel", sys.modules.get("ipykernel") or object())
-    else:
-        monkeypatch.delitem(sys.modules, "ipykernel", raising=False)
+def test_encoding_shows_its_bar_in_jupyter_not_in_a_log(cfg, tmp_path, progress_bars,
+                                                       jupyter, progress, shown):
+    bars = progress_bars(jupyter)
     build_cache(cfg, "panoramic", ["04"], workers=1, cache_dir=tmp_path, progress=progress)
     assert [b["disable"] for b in bars] == [not shown] and bars[0]["total"] == SCANS["04"]
 

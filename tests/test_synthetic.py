@@ -108,24 +108,9 @@ def test_same_seed_same_bytes_other_seed_other_world(tmp_path):
 
 
 @pytest.mark.parametrize("jupyter, shown", [(True, True), (False, False)])
-def test_simulation_shows_its_bar_in_jupyter_not_in_a_log(tmp_path, monkeypatch, jupyter, shown):
-    import sys
-
-    import tqdm.auto
-
-    bars = []
-
-    class Bar(tqdm.auto.tqdm):
-        def __init__(self, *args, **kwargs):
-            bars.append(kwargs)
-            super().__init__(*args, **{**kwargs, "disable": True})
-
-    monkeypatch.setattr(tqdm.auto, "tqdm", Bar)
-    monkeypatch.setattr(sys.stderr, "isatty", lambda: False, raising=False)  # a log, not a tty
-    if jupyter:  # what a notebook's kernel has imported
-        monkeypatch.setitem(sys.modules, "ipykernel", sys.modules.get("ipykernel") or object())
-    else:
-        monkeypatch.delitem(sys.modules, "ipykernel", raising=False)
+def test_simulation_shows_its_bar_in_jupyter_not_in_a_log(tmp_path, progress_bars, jupyter,
+                                                          shown):
+    bars = progress_bars(jupyter)
     simulate(tmp_path, frames=2, sensor=SMALL, workers=1)  # progress: the default
     assert [b["disable"] for b in bars] == [not shown] and bars[0]["total"] == 2
 

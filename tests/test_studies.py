@@ -1,0 +1,47 @@
+"""The measures of notebooks 07 and 08 on hand-made numbers: failures, the failing skip, the
+level at which a curve doubles."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pco.geometry import from_6dof, integrate
+from pco.learned_prior import failing_skip, failures, failures_by_skip, frame_errors, ordinal
+from pco.robustness import breaking_level
+
+
+def test_one_pose_a_metre_off_is_two_failed_frames():
+    gt = integrate(from_6dof(np.tile([1.0, 0, 0, 0, 0, 0.01], (9, 1))))
+    est = gt.copy()
+    est[4, 1, 3] += 1.0  # the fifth pose 1 m to the side: the steps into and out of it are off
+    t, r = frame_errors(gt, est)
+    np.testing.assert_allclose(np.flatnonzero(t > 0.5), [3, 4])
+    assert failures(gt, est, max_t_m=0.5) == 2 and failures(gt, est, max_t_m=1.5) == 0
+    turned = gt.copy()
+    turned[6:] = turned[6:] @ from_6dof(np.array([0, 0, 0, 0, 0, np.radians(3.0)]))
+    assert failures(gt, turned, max_r_deg=2.0) == 1  # one step turned 3 deg too far
+
+
+def _rows(counts, method):
+    return [{"drive": f"10, every {k}", "skip": k, "method": method, "failures": n}
+            for k, n in counts.items()]
+
+
+def test_a_skip_fails_when_it_fails_more_frames_than_every_scan():
+    rows = _rows({1: 1, 2: 0, 3: 0, 5: 4}, "kiss-icp") + _rows({1: 0, 2: 0, 3: 2, 5: 9}, "guided")
+    assert failures_by_skip(rows, "10", "kiss-icp") == {1: 1, 2: 0, 3: 0, 5: 4}
+    assert failing_skip(rows, "10", "kiss-icp") == 5  # 1 failure with every scan is the floor
+    assert failing_skip(rows, "10", "guided") == 3
+    assert failing_skip(_rows({1: 0, 2: 0}, "kiss-icp"), "10", "kiss-icp") is None
+    assert [ordinal(k) for k in (2, 3, 5, 11, 21)] == ["2nd", "3rd", "5th", "11th", "21st"]
+
+
+def test_a_curve_breaks_where_its_mean_doubles_from_the_clean_level():
+    def row(level, method, seq, value):
+        return {"kind": "fog", "level": level, "method": method, "sequence": seq, "t_rel_m": value}
+
+    rows = [row(np.inf, "a", "04", 0.1), row(np.inf, "a", "10", 0.3),  # clean mean 0.2
+            row(60.0, "a", "04", 0.2), row(60.0, "a", "10", 0.3),      # 0.25
+            row(30.0, "a", "04", 0.5), row(30.0, "a", "10", 0.3),      # 0.4: doubled
+            row(np.inf, "b", "04", 1.0), row(60.0, "b", "04", 1.5), row(30.0, "b", "04", 1.9)]
+    assert breaking_level(rows, "fog") == {"a": 30.0, "b": None}
