@@ -85,6 +85,8 @@ train:
   - 2
   flownet_weights: null
   amp: true
+  corruption_aug: []
+  corruption_fraction: 0.5
 eval:
   segment_lengths:
   - 100.0
@@ -97,6 +99,46 @@ eval:
   - 800.0
   icp_voxel_size: 1.0
   icp_max_range: 100.0
+prior:
+  sequences:
+  - '10'
+  skips:
+  - 1
+  - 2
+  - 3
+  - 4
+  - 5
+  - 6
+  - 8
+  - 10
+  scenarios:
+  - braking
+  - turns
+  - featureless
+  scenario_sequence: '10'
+  scenario_frames: 200
+  max_t_m: 0.5
+  max_r_deg: 2.0
+robustness:
+  sequences:
+  - '04'
+  - '10'
+  icp_frames: 0
+  noise:
+  - 0.05
+  - 0.1
+  - 0.3
+  dropout:
+  - 0.6
+  - 0.9
+  beams:
+  - 32
+  - 16
+  fog:
+  - 60.0
+  - 30.0
+  motion:
+  - 1
 recipes:
   two_stream:
     reverse_aug: false
