@@ -276,7 +276,7 @@ def evaluate_run(cfg: Config, model_name: str, run_dir: Path, sequences=None) ->
         metrics = evaluate_predictions(kitti.poses, pred, Tr=kitti.Tr,
                                        lengths=cfg.eval.segment_lengths)
         write_kitti_trajectory(Path(run_dir) / f"pred-{seq}{suffix}.txt", metrics["poses"], kitti.Tr)
-        _write_json(cached, {k: v for k, v in metrics.items() if k != "poses"})
+        write_json(cached, {k: v for k, v in metrics.items() if k != "poses"})
         results[seq] = metrics
     return results
 
@@ -298,7 +298,10 @@ def _read_velodyne_poses(path: Path, cfg: Config, seq: str) -> np.ndarray:
     return camera_to_velodyne(read_poses(path), KittiOdometry(cfg.data_root, seq).Tr)
 
 
-def _write_json(path: Path, data: dict) -> None:
+def write_json(path: Path, data: dict) -> None:
+    """``data`` as JSON at ``path`` (its folder made), written to a temporary name and
+    renamed: a reader never sees half a file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp")
     tmp.write_text(json.dumps(data, indent=1, default=float))
     os.replace(tmp, path)
@@ -350,7 +353,7 @@ def evaluate_validation(cfg: Config, model_name: str, run_dir: Path) -> dict:
     pred = np.concatenate([predict_sequence(model, cfg, trained, seq, head=head)[a:b]
                            for seq, a, b in pieces])
     metrics = {**relative_rmse(_pieces_targets(cfg, pieces), pred), "pairs": len(pred)}
-    _write_json(cached, metrics)
+    write_json(cached, metrics)
     return metrics
 
 

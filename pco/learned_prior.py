@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import copy
 import json
-import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,7 +29,7 @@ import numpy as np
 
 from pco.config import Config, work_root
 from pco.data.kitti import KittiOdometry
-from pco.geometry import from_6dof, inverse, relative_poses, rotation_angle
+from pco.geometry import from_6dof, integrate, inverse, relative_poses, rotation_angle
 
 METHODS = ("deeppco", "kiss-icp", "kiss-icp + deeppco")
 
@@ -114,12 +113,12 @@ def icp_jobs(cfg: Config, drive: Drive, motions: np.ndarray) -> list[dict]:
     return [job, {**job, "guesses": motions}]
 
 
-def score(cfg: Config, drive: Drive, poses: dict, fps: dict) -> dict:
+def score(cfg: Config, scans: KittiOdometry, poses: dict, fps: dict) -> dict:
     """method -> metrics (t_err %, r_err deg/100 m, t_rel m, r_rel deg, failures, frames,
-    fps) and poses, of each method's trajectory (first pose at the ground truth's)."""
+    fps) and poses, of each method's trajectory on a drive's ``scans`` (first pose at the
+    ground truth's)."""
     from pco.evaluate import evaluate_trajectory
 
-    scans = drive.scans()
     gt, out = scans.poses, {}
     for method in METHODS:
         est = gt[0] @ poses[method]
@@ -131,13 +130,6 @@ def score(cfg: Config, drive: Drive, poses: dict, fps: dict) -> dict:
     return out
 
 
-def _integrate(motions: np.ndarray) -> np.ndarray:
-    poses = [np.eye(4)]
-    for m in motions:
-        poses.append(poses[-1] @ m)
-    return np.stack(poses)
-
-
 def study(cfg: Config, run_dir: Path, progress: bool = False) -> tuple[list[dict], dict]:
     """Every drive of ``drives(cfg)``: (table rows, {drive name: {method: poses}}).
 
@@ -146,19 +138,21 @@ def study(cfg: Config, run_dir: Path, progress: bool = False) -> tuple[list[dict
     time (``run_kiss_icp_jobs``: its frames per second are one process's, on one core).
     """
     from pco.baselines.icp import run_kiss_icp_jobs
+    from pco.experiments import write_json
     from pco.runs import load_model
 
     folder = Path(run_dir) / "prior"
     folder.mkdir(exist_ok=True)
     every = drives(cfg, progress=progress)
+    scans = {d.name: d.scans() for d in every}  # each drive's poses read once
+    path = {d.name: folder / f"{d.key}.json" for d in every}
+    weights = (Path(run_dir) / "best.pt").stat().st_mtime
 
-    def cached(drive):
-        path = folder / f"{drive.key}.json"
-        newer = max((Path(run_dir) / "best.pt").stat().st_mtime,
-                    drive.scans().files[-1].stat().st_mtime)
-        return path, path.is_file() and path.stat().st_mtime >= newer
+    def fresh(d):
+        newer = max(weights, scans[d.name].files[-1].stat().st_mtime)
+        return path[d.name].is_file() and path[d.name].stat().st_mtime >= newer
 
-    todo = [d for d in every if not cached(d)[1]]
+    todo = [d for d in every if not fresh(d)]
     if todo:
         model = load_model(run_dir)
         motions = {d.name: deeppco_motions(model, d) for d in todo}
@@ -167,19 +161,19 @@ def study(cfg: Config, run_dir: Path, progress: bool = False) -> tuple[list[dict
         for d in todo:
             (own, own_stats), (guided, guided_stats) = next(done), next(done)
             guess, model_fps = motions[d.name]
-            poses = {"deeppco": _integrate(guess), "kiss-icp": own, "kiss-icp + deeppco": guided}
+            poses = {"deeppco": integrate(guess), "kiss-icp": own, "kiss-icp + deeppco": guided}
             # the guess costs one DeepPCO pass per frame on top of ICP
             fps = {"deeppco": model_fps, "kiss-icp": own_stats["frames_per_s"],
                    "kiss-icp + deeppco": 1 / (1 / guided_stats["frames_per_s"] + 1 / model_fps)}
-            result = score(cfg, d, poses, fps)
-            _write_json(cached(d)[0], {m: {**v, "poses": v["poses"].tolist()}
-                                       for m, v in result.items()})
+            result = score(cfg, scans[d.name], poses, fps)
+            write_json(path[d.name], {m: {**v, "poses": v["poses"].tolist()}
+                                      for m, v in result.items()})
     rows, trajectories = [], {}
     for drive in every:
-        result = json.loads(cached(drive)[0].read_text())
-        scans = drive.scans()
-        speed = np.linalg.norm(relative_poses(scans.poses)[:, :3, 3], axis=1)
-        trajectories[drive.name] = {"ground truth": scans.poses,
+        result = json.loads(path[drive.name].read_text())
+        gt = scans[drive.name].poses
+        speed = np.linalg.norm(relative_poses(gt)[:, :3, 3], axis=1)
+        trajectories[drive.name] = {"ground truth": gt,
                                     **{m: np.asarray(result[m]["poses"]) for m in METHODS}}
         for method in METHODS:
             r = result[method]
@@ -188,12 +182,6 @@ def study(cfg: Config, run_dir: Path, progress: bool = False) -> tuple[list[dict
                          **{k: r[k] for k in ("t_err_pct", "r_err_deg_per_100m", "t_rel_m",
                                               "r_rel_deg", "failures", "frames", "fps")}})
     return rows, trajectories
-
-
-def _write_json(path: Path, data: dict) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(data, default=float))
-    os.replace(tmp, path)
 
 
 def failures_by_skip(rows: list[dict], sequence: str, method: str) -> dict[int, int]:

@@ -17,7 +17,6 @@ are cached per run, drive and level.
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import numpy as np
@@ -82,13 +81,6 @@ def _fresh(path: Path, newer_than: float) -> bool:
     return path.is_file() and path.stat().st_mtime >= newer_than
 
 
-def _write_json(path: Path, data: dict) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(data))
-    os.replace(tmp, path)
-
-
 def study(cfg: Config, runs: dict[str, Path], progress: bool = False) -> list[dict]:
     """Table rows (kind, level, method, sequence, scores) of every corruption and level.
 
@@ -99,7 +91,7 @@ def study(cfg: Config, runs: dict[str, Path], progress: bool = False) -> list[di
     the KISS-ICP runs still missing run two at a time (``run_kiss_icp_jobs``).
     """
     from pco.baselines.icp import run_kiss_icp_jobs
-    from pco.experiments import data_mtime
+    from pco.experiments import data_mtime, write_json
     from pco.runs import load_model
 
     corruptions = [None, *levels(cfg)]
@@ -116,7 +108,7 @@ def study(cfg: Config, runs: dict[str, Path], progress: bool = False) -> list[di
     done = run_kiss_icp_jobs([icp_job(cfg, seq, c) for seq, _, c, _, _ in todo],
                              progress=progress)
     for (seq, n, _, name, _), (poses, stats) in zip(todo, done):
-        _write_json(icp_file(seq, n, name), icp_metrics(cfg, seq, poses, stats))
+        write_json(icp_file(seq, n, name), icp_metrics(cfg, seq, poses, stats))
 
     models, rows = {}, []
     for sequence, n, corruption, name, data in plan:
@@ -126,7 +118,7 @@ def study(cfg: Config, runs: dict[str, Path], progress: bool = False) -> list[di
             if not _fresh(path, max((Path(run) / "best.pt").stat().st_mtime, data)):
                 if method not in models:
                     models[method] = load_model(run)
-                _write_json(path, network_metrics(cfg, models[method], sequence, corruption))
+                write_json(path, network_metrics(cfg, models[method], sequence, corruption))
             scores[method] = json.loads(path.read_text())
         kinds = LEVELS if corruption is None else [corruption.kind]
         for kind in kinds:  # the clean drive is the first point of every curve
