@@ -37,7 +37,8 @@ from pco.corruptions import Corruption
 from pco.data import ensure_dataset
 from pco.data.kitti import KittiOdometry
 from pco.data.synthetic import simulate
-from pco.evaluate import evaluate_trajectory
+from pco.evaluate import evaluate_trajectory, relative_rmse
+from pco.geometry import relative_poses, to_6dof
 from pco.robustness import levels
 
 KITTI_POSES = PROJECT_ROOT.parent / "shared" / "kitti" / "poses"
@@ -55,6 +56,9 @@ def icp_metrics(root: Path, sequences: list[str], corruptions=(None,), sensor=No
     for job, (poses, _) in zip(jobs, run_kiss_icp_jobs(jobs)):
         seq = KittiOdometry(root, job["sequence"])
         m = evaluate_trajectory(seq.poses, seq.poses[0] @ poses, Tr=seq.Tr)
+        # the same from the second registration on: KISS-ICP's first one starts at zero velocity
+        m["t_rel_warm_m"] = relative_rmse(to_6dof(relative_poses(seq.poses))[1:],
+                                          to_6dof(relative_poses(poses))[1:])["t_rel_m"]
         out[job["sequence"], job["corruption"]] = m
     return out
 
@@ -116,6 +120,11 @@ def procedural(cfg) -> list[tuple[str, str, float]]:
     worst = min(ratios, key=lambda x: x[2])
     print(f"   lowest ratio {worst[2]:.2f} ({worst[1]} on {worst[0]}): target >= {WORST_GAIN} "
           f"({'met' if worst[2] >= WORST_GAIN else 'MISSED'})")
+    warm = {c.name: c for c in [*headline, *study]}
+    s, name = worst[0], worst[1]
+    w = metrics[s, warm[name]]["t_rel_warm_m"] / metrics[s, None]["t_rel_warm_m"]
+    print(f"   the same ratio from the second registration on (KISS-ICP's first starts at zero "
+          f"velocity; a diagnostic, not the target): {w:.2f}")
     return ratios
 
 
