@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.installed
 PROFILE ?= quick
 export VTK_DEFAULT_OPENGL_WINDOW ?= vtkEGLRenderWindow
 
-.PHONY: setup test reproduce dry-run lab book bench clean
+.PHONY: setup test reproduce dry-run curve lab book bench clean
 
 setup: $(STAMP)
 
@@ -33,6 +33,10 @@ reproduce: $(STAMP)
 # the plan (trainings, time, disk, device) and nothing else
 dry-run: $(STAMP)
 	$(PY) -m pco reproduce --profile $(PROFILE) --dry-run $(if $(FLOWNET),--flownet-weights $(FLOWNET))
+
+# DeepPCO's learning curve on held-out drives (notebook 09): docs/results/curve/ on quick
+curve: $(STAMP)
+	$(PY) -m pco curve --profile $(PROFILE) $(if $(YES),--yes)
 
 lab: $(STAMP)
 	PCO_PROFILE=$(PROFILE) $(VENV)/bin/jupyter lab notebooks/

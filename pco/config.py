@@ -22,6 +22,8 @@ from typing import Any
 
 import yaml
 
+from pco.study_config import CurveConfig, PriorConfig, RobustnessConfig
+
 PROFILES_DIR = Path(__file__).parent / "profiles"
 PROFILES = ("tiny", "quick", "paper")
 DEFAULT_PROFILE = "quick"
@@ -163,32 +165,6 @@ class TablesConfig:
 
 
 @dataclass
-class PriorConfig:
-    """Notebook 07: DeepPCO's pose as KISS-ICP's initial guess, where constant velocity errs."""
-
-    sequences: list[str] = field(default_factory=lambda: ["10"])  # drives of the skip sweep
-    skips: list[int] = field(default_factory=lambda: [1, 2, 3, 4, 5])  # every k-th scan kept
-    scenarios: list[str] = field(default_factory=lambda: ["braking", "turns", "featureless"])
-    scenario_sequence: str = "10"  # each scenario changes this drive (pco.data.synthetic)
-    scenario_frames: int = 200
-    max_t_m: float = 0.5  # a frame whose relative pose errs more is a registration failure
-    max_r_deg: float = 2.0
-
-
-@dataclass
-class RobustnessConfig:
-    """Notebook 08: each method on corrupted test drives, one curve per corruption."""
-
-    sequences: list[str] = field(default_factory=lambda: ["04", "10"])
-    icp_frames: int = 0  # KISS-ICP on the first this many scans of each (0: all of them)
-    noise: list[float] = field(default_factory=lambda: [0.02, 0.05, 0.1, 0.2, 0.3])  # m
-    dropout: list[float] = field(default_factory=lambda: [0.3, 0.6, 0.8, 0.9])
-    beams: list[int] = field(default_factory=lambda: [32, 16])
-    fog: list[float] = field(default_factory=lambda: [80.0, 50.0, 30.0])  # m
-    motion: list[int] = field(default_factory=lambda: [1])
-
-
-@dataclass
 class Config:
     name: str = DEFAULT_PROFILE
     data: DataConfig = field(default_factory=DataConfig)
@@ -200,6 +176,7 @@ class Config:
     tables: TablesConfig = field(default_factory=TablesConfig)
     prior: PriorConfig = field(default_factory=PriorConfig)
     robustness: RobustnessConfig = field(default_factory=RobustnessConfig)
+    curve: CurveConfig = field(default_factory=CurveConfig)
     # model name -> train settings that replace cfg.train's for that model (for_model)
     recipes: dict[str, dict[str, Any]] = field(default_factory=dict)
 
@@ -305,6 +282,11 @@ def _validate(cfg: Config) -> None:
         (set(d.test) <= set(d.sequences), "data.test must be a subset of data.sequences"),
         (all(x > 0 for x in cfg.eval.segment_lengths), "eval.segment_lengths must be positive"),
         (cfg.sensor.beams >= 1 and cfg.sensor.azimuth_steps >= 8, "sensor.beams/azimuth_steps"),
+        (cfg.curve.steps >= 1 and cfg.curve.seeds and cfg.curve.held_out
+         and cfg.curve.pairs and min(cfg.curve.pairs) >= 1,
+         "curve.steps, curve.seeds, curve.held_out and curve.pairs must be given and positive"),
+        (not {*cfg.curve.held_out, *cfg.curve.train} & set(d.test),
+         "curve.held_out and curve.train must not hold a test drive (data.test)"),
     ]
     for ok, message in checks:
         if not ok:
@@ -368,7 +350,7 @@ def for_model(cfg: Config, model_name: str) -> Config:
 
 
 #: the sections a trained run does not depend on (how it is evaluated or studied)
-NOT_TRAINING = ("eval", "tables", "prior", "robustness")
+NOT_TRAINING = ("eval", "tables", "prior", "robustness", "curve")
 
 
 def training_identity(values: dict[str, Any]) -> dict[str, Any]:

@@ -10,4 +10,5 @@ chapters:
   - file: 06-ablations
   - file: 07-learned-prior
   - file: 08-robustness
+  - file: 09-learning-curve
   - file: REPORT

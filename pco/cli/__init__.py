@@ -1,9 +1,9 @@
 """The commands: ``pco COMMAND [options]``, the same as ``python -m pco COMMAND [options]``.
 
 One module per command (``pco.cli.simulate``, ``convert``, ``train``, ``evaluate``,
-``reproduce``), each with ``parser()`` and ``main(argv) -> exit code``; they parse
-arguments, call the concept modules' plain functions, print and return 0, or 2 with
-one line on stderr for bad input. Concept modules never import this package.
+``reproduce``, ``recipe_check``, ``curve``), each with ``parser()`` and ``main(argv) ->
+exit code``; they parse arguments, call the concept modules' plain functions, print and
+return 0, or 2 with one line on stderr for bad input. Concept modules never import this package.
 A command's module is imported only when it runs, so ``pco simulate`` does not
 import torch.
 """
@@ -21,13 +21,14 @@ COMMANDS = {
     "evaluate": "evaluate a run: RMSE, KITTI metric, trajectories",
     "reproduce": "every table and figure of the paper in results/",
     "recipe-check": "the paper's training recipe at small size: learns or collapses",
+    "curve": "DeepPCO's learning curve: t_rel on held-out drives against training pairs",
 }
 
 
 def usage() -> str:
     lines = ["usage: pco COMMAND [options]   (or: python -m pco COMMAND [options])", "",
              "commands:"]
-    lines += [f"  {name:<10} {help_}" for name, help_ in COMMANDS.items()]
+    lines += [f"  {name:<13} {help_}" for name, help_ in COMMANDS.items()]
     lines += ["", "pco COMMAND --help for the options of one command"]
     return "\n".join(lines)
 

@@ -17,3 +17,10 @@ encoding:
 train:
   num_workers: 4
   seeds: [0, 1, 2, 3, 4]            # Table II: five independent runs
+# the learning curve at the paper's size (a GPU's job: not run by the suite's authors); on
+# real KITTI the points are prefixes of 00-03 and 05-07 (16,067 pairs), scored on 08 and 09
+curve:
+  held_out: ["08", "09"]
+  pairs: [1000, 2000, 4000, 8000, 16000]
+  seeds: [0, 1]
+  steps: 40000                      # 20 of the paper's epochs of 16,000 pairs at batch 8

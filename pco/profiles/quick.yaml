@@ -59,3 +59,11 @@ robustness:
   beams: [32, 16]
   fog: [60.0, 30.0]
   motion: [1]
+# the learning curve (python -m pco curve, notebook 09): DeepPCO on growing numbers of distinct
+# pairs of 00-03 and 05-07 driven further (510 scans each), scored on 08 and 09 held out whole
+curve:
+  held_out: ["08", "09"]
+  pairs: [200, 400, 800, 1600, 3200]
+  seeds: [0, 1]
+  steps: 1600                       # what quick's own DeepPCO takes (8 epochs of 1,611 pairs)
+  report: docs/results/curve        # committed

@@ -44,3 +44,12 @@ robustness:
 # same training here (float32/bfloat16, no scaler), README "Tables II and III"
 tables:
   subnetworks_alone: false
+# the learning curve of notebook 09 at tiny's size: three points in seconds, trained there
+curve:
+  train: ["00"]
+  held_out: ["01"]
+  pairs: [8, 16, 24]
+  seeds: [0]
+  steps: 6
+  report: results/curve-tiny
+  notebook_trains: true

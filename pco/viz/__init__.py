@@ -12,10 +12,12 @@ per thing drawn; every name is also ``pco.viz.<name>``:
 - ``explorer``: the interactive encoding explorer (02)
 - ``models``: a network's layers and shapes (03), its training curves (04)
 - ``studies``: the seeds' spread (06), the learned prior (07), corruption curves (08)
+- ``curve``: the learning curve and what the validation tails see (09)
 """
 
 from __future__ import annotations
 
+from pco.viz.curve import plot_curve, plot_tails
 from pco.viz.encodings import (AZIMUTH_LABELS, Panel, depth_ticks, draw_panel, front_view_panel,
                                panoramic_panel, plot_encodings, pointgrid_plotter, top_view_panel)
 from pco.viz.explorer import EncodingExplorer, encoding_explorer
@@ -33,5 +35,5 @@ __all__ = [
     "draw_panel", "front_view_panel", "panoramic_panel", "plot_encodings", "pointgrid_plotter",
     "top_view_panel", "EncodingExplorer", "encoding_explorer", "plot_architecture",
     "plot_history", "METHOD_STYLE", "plot_corruption_curves", "plot_error_vs_skip",
-    "plot_prior_trajectories", "plot_seed_spread",
+    "plot_prior_trajectories", "plot_seed_spread", "plot_curve", "plot_tails",
 ]
