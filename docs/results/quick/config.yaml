@@ -39,6 +39,13 @@ sensor:
   dropout: 0.05
   rate_hz: 10.0
   motion_distortion: false
+  elevation_error: 0.05
+  azimuth_error: 0.05
+  range_bias: 0.02
+  unit_seed: 64
+  detection_range: 50.0
+  mixed_pixels: 0.5
+  edge_jump: 0.5
 encoding:
   height: 16
   width: 512
@@ -99,6 +106,8 @@ eval:
   - 800.0
   icp_voxel_size: 1.0
   icp_max_range: 100.0
+tables:
+  subnetworks_alone: false
 prior:
   sequences:
   - '10'
