@@ -46,6 +46,7 @@ def plot_tails(rows, ax=None, title: str | None = None):
     both over the mean-motion predictor's (1 = no better than a constant guess), on log
     axes: a point above the diagonal is a run the tails flatter."""
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter
 
     if ax is None:
         _, ax = plt.subplots(figsize=(4.8, 4.5))
@@ -62,6 +63,11 @@ def plot_tails(rows, ax=None, title: str | None = None):
            xlabel="validation tail: t_rel / mean motion's",
            ylabel="held-out drives: t_rel / mean motion's",
            title=title or "what the validation tails see")
+    ticks = [v for v in (0.1, 0.2, 0.5, 1, 2, 5, 10, 20, 50, 100, 200, 500, 1000) if lo <= v <= hi]
+    for axis in (ax.xaxis, ax.yaxis):  # plain numbers on the log axes, no minor labels
+        axis.set_major_locator(FixedLocator(ticks))
+        axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        axis.set_minor_formatter(NullFormatter())
     bar = ax.figure.colorbar(dots, ax=ax)
     ticks = np.unique(np.log2(sizes))
     bar.set_ticks(ticks, labels=[f"{2 ** t:,.0f}" for t in ticks])
