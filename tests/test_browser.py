@@ -335,9 +335,6 @@ def test_built_site_every_page_loads_with_images_and_equations_offline(browser, 
     context.close()
 
 
-@pytest.mark.xfail(reason="docs/results/quick was executed before the explorer stored its picture "
-                          "beside the widget; `make reproduce PUBLISH=docs/results/quick` "
-                          "executes the notebooks again", strict=False)
 def test_built_site_shows_the_explorer_picture_without_a_kernel(browser, site):
     base, _ = site
     context = browser.new_context()

@@ -1,4 +1,4 @@
-# quick (default): a laptop CPU, every table in under 30 minutes on 2 cores, install included.
+# quick (default): a laptop CPU; every table from one command (about an hour on 2 cores in float32, README "Speed").
 # Every choice below was made on the validation tails of the training drives (docs/results/quick).
 name: quick
 data:
@@ -16,7 +16,7 @@ encoding:
 model:
   width: 0.25                       # every channel count / 4: FlowNetS 32.3 M -> 6.6 M weights
 train:
-  epochs: 8                         # what fits the 30-minute budget (make dry-run)
+  epochs: 8                         # sized for 30 minutes with bfloat16; float32 takes twice (README)
   batch_size: 32                    # more samples/s on a CPU than the paper's 8
   lr: 0.0003                        # 4x the paper's batch, 3x its rate (5e-4 diverged width-1 FlowNetS)
   lr_step: 5                        # halved once, for the last 3 epochs
