@@ -123,13 +123,13 @@ class Plan:
                  + ", ".join(f"{k} {_size(v)}" for k, v in self.disk.items())
                  + f"), {_size(self.free)} free at {self.where}",
                  "", f"{'training':<24}{'seed':>5}{'epochs':>7}{'samples':>9}{'precision':>10}"
-                 f"{'samples/s':>10}{'min':>6}  {'FlowNetS':<11}status"]
+                 f"{'samples/s':>10}{'min':>9}  {'FlowNetS':<11}status"]
         for t in self.trainings:
             rate = f"{t.samples_per_s:.0f}" if t.samples_per_s else "-"
             start = "-" if t.flownet is None else (
                 "scratch" if t.flownet == FROM_SCRATCH else "pretrained")
             lines.append(f"{t.model:<24}{t.seed:>5}{t.epochs:>7}{t.samples:>9}{t.precision:>10}"
-                         f"{rate:>10}{t.seconds / 60:>6.1f}  {start:<11}{t.status}")
+                         f"{rate:>10}{t.seconds / 60:>9.1f}  {start:<11}{t.status}")
         todo = [t for t in self.trainings if t.status != "reuse"]
         lines += ["", f"time: about {self.seconds / 60:.0f} min for the {len(todo)} of "
                   f"{len(self.trainings)} trainings not finished yet (timed here; data, "
