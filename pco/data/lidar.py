@@ -237,7 +237,9 @@ def _detected(ranges: np.ndarray, reflectance: np.ndarray, sensor,
     Without it the simulated road returned every ring out to 120 m: at 1.5 m voxels the far
     rings, the same circles in every scan, outvoted the street and held KISS-ICP at "no
     motion" for the first 9 frames of procedural drive 04 (t_rel 0.177 m, 0.1 m of range
-    noise "improved" it to 0.033); with it 0.029 m, and the noise costs 0.007 m.
+    noise "improved" it to 0.033); with it 0.029 m, and the noise costs 0.007 m. On the nine
+    training drives (first 60 scans, quick's sensor) it lowers KISS-ICP's t_rel on every one
+    (03: 0.059 -> 0.030 m, 02: 0.050 -> 0.039, 01: 0.207 -> 0.180).
     """
     speckle = np.exp(rng.normal(0.0, 0.3, len(ranges)))
     with np.errstate(invalid="ignore", divide="ignore"):

@@ -1,5 +1,6 @@
 # quick (default): a laptop CPU; every table from one command (about an hour on 2 cores in float32, README "Speed").
-# Every choice below was made on the validation tails of the training drives (docs/results/quick).
+# The recipe choices below were made on the validation tails and are provisional (README, "The
+# training recipe"); on whole held-out drives see docs/results/curve/ (python -m pco curve).
 name: quick
 data:
   sequences: ["00", "01", "02", "03", "04", "05", "06", "07", "08", "09", "10"]
