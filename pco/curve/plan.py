@@ -18,17 +18,19 @@ class CurvePlan:
     cfg: Config
     device: str
     runs: list[dict] = field(default_factory=list)  # pairs, seed, epochs, steps, status
-    samples_per_s: float = 0.0
-    precision: str = "float32"
+    samples_per_s: float = 0.0  # the trainer's step timed here, in its precision
     scans: int = 0  # still to simulate
     data_bytes: int = 0
     free: int = 0
 
+    def run_seconds(self, run: dict) -> float:
+        """One run's training time at the timed speed: its samples over samples/s."""
+        batch = for_model(self.cfg, MODEL).train.batch_size
+        return run["epochs"] * run["steps"] * batch / max(self.samples_per_s, 1e-9)
+
     @property
     def seconds(self) -> float:
-        todo = [r for r in self.runs if r["status"] == "train"]
-        batch = for_model(self.cfg, MODEL).train.batch_size
-        return sum(r["epochs"] * r["steps"] * batch for r in todo) / max(self.samples_per_s, 1e-9)
+        return sum(self.run_seconds(r) for r in self.runs if r["status"] == "train")
 
     def check_disk(self) -> None:
         """CurveError when the data to write exceed the free space."""
@@ -58,11 +60,9 @@ class CurvePlan:
                  f"data: {self.scans} scans to simulate ({self.data_bytes / 2**30:.1f} GB with "
                  f"their encoded cache), {self.free / 2**30:.1f} GB free",
                  "", f"{'pairs':>7}{'seed':>5}{'epochs':>7}{'steps':>7}{'min':>6}  status"]
-        batch = for_model(cfg, MODEL).train.batch_size
         for r in self.runs:
-            minutes = r["epochs"] * r["steps"] * batch / max(self.samples_per_s, 1e-9) / 60
-            lines.append(f"{r['pairs']:>7}{r['seed']:>5}{r['epochs']:>7}"
-                         f"{r['epochs'] * r['steps']:>7}{minutes:>6.1f}  {r['status']}")
+            lines.append(f"{r['pairs']:>7}{r['seed']:>5}{r['epochs']:>7}{r['epochs'] * r['steps']:>7}"
+                         f"{self.run_seconds(r) / 60:>6.1f}  {r['status']}")
         todo = sum(r["status"] == "train" for r in self.runs)
         lines += ["", f"time: about {self.seconds / 60:.0f} min for the {todo} of "
                   f"{len(self.runs)} runs not finished yet (timed here; data and scoring on top)"]
@@ -90,6 +90,6 @@ def plan_curve(cfg: Config, device, device_name: str | None = None) -> CurvePlan
     s = cfg.sensor
     scan = s.beams * s.azimuth_steps * RETURN_FRACTION * POINT_BYTES
     data = scans * (scan + _encoded_bytes(cfg, "panoramic") + 128)
-    rate, precision, _ = time_model(ccfg, MODEL, device)
-    return CurvePlan(cfg, device_name or str(device), runs, rate, precision, scans, int(data),
+    rate, _, _ = time_model(ccfg, MODEL, device)  # the precision is in the device line
+    return CurvePlan(cfg, device_name or str(device), runs, rate, scans, int(data),
                      free_space(work_root())[0])
