@@ -133,6 +133,9 @@ class TrainConfig:
     dropout: float | None = None  # FC heads; None: each model's own rate (the paper gives none)
     reverse_aug: bool = False  # add each pair reversed with the inverted pose
     mirror_aug: bool = False  # add each pair mirrored left-right (pco.augment)
+    # training pairs (i, i + k) for each k here, with their true relative pose (PairDataset);
+    # [1] is the paper's consecutive pairs; evaluation always scores consecutive scans
+    skips: list[int] = field(default_factory=lambda: [1])
     val_fraction: float = 0.0  # held-out tail of each training drive; 0: keep the last epoch
     standardize: bool = False  # inputs standardized by two training-set scalars (PoseModel)
     num_workers: int = 0
@@ -276,6 +279,8 @@ def _validate(cfg: Config) -> None:
          "train.dropout must be empty or in [0, 1)"),
         (cfg.model.width > 0, "model.width must be positive"),
         (0.0 <= t.val_fraction < 1.0, "train.val_fraction must be in [0, 1)"),
+        (bool(t.skips) and all(isinstance(k, int) and k >= 1 for k in t.skips)
+         and len(set(t.skips)) == len(t.skips), "train.skips must be distinct integers >= 1"),
         (0.0 < t.corruption_fraction <= 1.0, "train.corruption_fraction must be in (0, 1]"),
         (d.frames >= 2, "data.frames must be at least 2 (a pair)"),
         (set(d.train) <= set(d.sequences), "data.train must be a subset of data.sequences"),

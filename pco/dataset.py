@@ -235,6 +235,11 @@ def open_cache(cache, sequence: str, encoding: str, corruption=None
 class PairDataset(torch.utils.data.Dataset):
     """(x, y) of consecutive scans i, i + skip from the encoded cache (Section IV).
 
+    ``skip`` may be a list of frame skips ([1, 2, 3]): the items of every skip side by side
+    (those of ``skip[0]`` first), each pair with its own true relative pose. A street seen
+    at several speeds cannot be told apart by its look alone, so a model trained on them
+    has to measure the motion (the frame-skip pairs of learned odometry, e.g. UnDeepVO).
+
     x: the two encodings stacked: panoramic (2, H, W) float32 in [0, 1] (uint8 / 255),
     pointnet (2, n, 3), pointgrid (2C, X, Y, Z) (the two grids' channels concatenated).
     y: ``to_6dof(inv(T_i) @ T_{i+skip})`` float32 ``[t (m), euler xyz (rad)]``.
@@ -252,9 +257,12 @@ class PairDataset(torch.utils.data.Dataset):
             sequences = cache.data.train
         if isinstance(sequences, str):
             sequences = parse_sequences(sequences)
-        if int(skip) < 1 or int(window) < 1:
-            raise CacheError(f"PairDataset: skip ({skip}) and window ({window}) must be >= 1")
-        self.encoding, self.skip, self.window = encoding, int(skip), int(window)
+        skips = [int(k) for k in np.atleast_1d(skip)]
+        if not skips or min(skips) < 1 or int(window) < 1 or len(set(skips)) < len(skips):
+            raise CacheError(f"PairDataset: skip ({skip}) must be distinct frame skips >= 1 "
+                             f"and window ({window}) >= 1")
+        self.encoding, self.skip, self.window = encoding, skips[0], int(window)
+        self.skips = skips
         self.reverse_aug = bool(reverse_aug)
         self.sequences = [f"{int(s):02d}" if str(s).isdigit() else str(s) for s in sequences]
         self._data, self._meta, self._poses, self._fwd, self._bwd = [], [], [], [], []
@@ -263,22 +271,29 @@ class PairDataset(torch.utils.data.Dataset):
             data, meta, poses = open_cache(cache, seq, encoding, corruption)
             if poses is None:
                 raise CacheError(f"sequence {seq}: no ground-truth poses, so no targets")
-            a, b = poses[:-self.skip], poses[self.skip:]
-            self._fwd.append(to_6dof(inverse(a) @ b).astype(np.float32))
-            self._bwd.append(to_6dof(inverse(b) @ a).astype(np.float32))
+            fwd, bwd = {}, {}
+            for sk in skips:  # targets of the pairs (i, i + sk), indexed by i
+                a, b = poses[:-sk], poses[sk:]
+                fwd[sk] = to_6dof(inverse(a) @ b).astype(np.float32)
+                bwd[sk] = to_6dof(inverse(b) @ a).astype(np.float32)
+            self._fwd.append(fwd)
+            self._bwd.append(bwd)
             if self._data and data.shape[1:] != self._data[0].shape[1:]:
                 raise CacheError(f"sequence {seq}: encoded shape {data.shape[1:]} differs from "
                                  f"sequence {self.sequences[0]}'s {self._data[0].shape[1:]}")
             self._data.append(data)
             self._meta.append(meta)
             self._poses.append(poses)
-            n_items = max(len(data) - self.window * self.skip, 0)
-            starts.append(np.stack([np.full(n_items, k), np.arange(n_items)], 1))
         if not self.sequences:
             raise CacheError("PairDataset: no sequences given")
+        for sk in skips:  # rows (sequence, first scan, skip): skip[0]'s items first
+            for k, data in enumerate(self._data):
+                n_items = max(len(data) - self.window * sk, 0)
+                starts.append(np.stack([np.full(n_items, k), np.arange(n_items),
+                                        np.full(n_items, sk)], 1))
         self._items = np.concatenate(starts)
         self._scale = np.float32(1 / 255) if encoding == "panoramic" else None
-        self._steps = np.arange(self.window + 1) * self.skip
+        self._steps = np.arange(self.window + 1)
 
     def __len__(self) -> int:
         return len(self._items) * (2 if self.reverse_aug else 1)
@@ -291,8 +306,8 @@ class PairDataset(torch.utils.data.Dataset):
             raise IndexError(f"PairDataset index {index[bad][0]} out of range ({size} items)")
         index = index % size
         reverse = index >= n
-        k, start = self._items[np.where(reverse, index - n, index)].T
-        frames = start[:, None] + self._steps  # (B, T + 1) cache rows, in time order
+        k, start, skip = self._items[np.where(reverse, index - n, index)].T
+        frames = start[:, None] + self._steps * skip[:, None]  # (B, T + 1) rows, in time order
         lower = frames[:, :-1]  # pair t joins rows lower[t] and lower[t] + skip
         frames = np.where(reverse[:, None], frames[:, ::-1], frames)
         lower = np.where(reverse[:, None], lower[:, ::-1], lower)
@@ -302,8 +317,10 @@ class PairDataset(torch.utils.data.Dataset):
         for kk in (k[:1] if len(k) == 1 else np.unique(k)):  # one read per sequence
             sel = slice(None) if len(k) == 1 else k == kk
             scans[sel] = self._data[kk][frames[sel].ravel()].reshape(-1, *scans.shape[1:])
-            y[sel] = np.where(reverse[sel, None, None], self._bwd[kk][lower[sel]],
-                              self._fwd[kk][lower[sel]])
+        for kk, sk in np.unique(np.stack([k, skip], 1), axis=0):  # targets per skip
+            one = (k == kk) & (skip == sk)
+            y[one] = np.where(reverse[one, None, None], self._bwd[kk][sk][lower[one]],
+                              self._fwd[kk][sk][lower[one]])
         if self.encoding == "pointgrid":  # the two grids' channels side by side
             x = np.concatenate([scans[:, :-1], scans[:, 1:]], axis=2)
         else:
@@ -347,17 +364,23 @@ class PairDataset(torch.utils.data.Dataset):
         """KITTI scan index of every cached scan of ``sequence``."""
         return np.asarray(self._meta[self._k(sequence)]["frames"])
 
-    def pairs(self, sequence) -> np.ndarray:
-        """(M, 2) cache indices (i, i + skip) of the forward items of ``sequence``, in order."""
-        k = self._k(sequence)
-        start = self._items[self._items[:, 0] == k, 1]
-        return np.stack([start, start + self.skip], 1)
+    def pairs(self, sequence, skip: int | None = None) -> np.ndarray:
+        """(M, 2) cache indices (i, i + skip) of the forward items of ``sequence``, in order
+        (``skip`` default: the first of the dataset's skips)."""
+        skip = self.skip if skip is None else int(skip)
+        start = self._items[self.indices(sequence, skip), 1]
+        return np.stack([start, start + skip], 1)
 
     def relative_poses(self, sequence) -> np.ndarray:
         """(M, 4, 4) ground truth ``inv(T_i) @ T_{i+skip}`` of the forward items (window 1)."""
         p, (i, j) = self.poses(sequence), self.pairs(sequence).T
         return inverse(p[i]) @ p[j]
 
-    def indices(self, sequence) -> np.ndarray:
-        """Dataset indices of the forward items of ``sequence`` (predict these in order)."""
-        return np.flatnonzero(self._items[:, 0] == self._k(sequence))
+    def indices(self, sequence, skip: int | None = None) -> np.ndarray:
+        """Dataset indices of the forward items of ``sequence`` at ``skip`` (default: the
+        first of the dataset's skips; predict these in order)."""
+        skip = self.skip if skip is None else int(skip)
+        if skip not in self.skips:
+            raise CacheError(f"skip {skip} is not one of this dataset's ({self.skips})")
+        return np.flatnonzero((self._items[:, 0] == self._k(sequence))
+                              & (self._items[:, 2] == skip))

@@ -53,12 +53,13 @@ def prepare_data(cfg: Config, model_name: str, sequences: list[str],
 
 
 def _pairs(cfg: Config, model_name: str, sequences: list[str], window: int,
-           reverse_aug: bool = False, corruption=None):
+           reverse_aug: bool = False, corruption=None, skips=(1,)):
     from pco.dataset import PairDataset
 
     # the Config (not the folder) as cache: exactly its encoding parameters and data
     return PairDataset(cfg, list(dict.fromkeys(sequences)), encoding_of(model_name),
-                       reverse_aug=reverse_aug, window=window, corruption=corruption)
+                       skip=list(skips), reverse_aug=reverse_aug, window=window,
+                       corruption=corruption)
 
 
 def corruptions_of(cfg: Config) -> list:
@@ -74,24 +75,29 @@ def sample_counts(cfg: Config, model_name: str, sequences: list[str], window: in
     return {s: len(pairs.indices(s)) for s in sequences}
 
 
-def _subset(cfg, model_name, pieces, window, reverse_aug, corruption=None) -> Dataset | None:
+def _subset(cfg, model_name, pieces, window, reverse_aug, corruption=None,
+            skips=(1,)) -> Dataset | None:
     """One PairDataset over the pieces' sequences, narrowed to the pieces' items
-    (non-overlapping windows for a sequence model).
+    (non-overlapping windows for a sequence model); with several ``skips``, the pairs
+    (i, i + k) whose both scans lie inside a piece, for each k.
 
     A single dataset (not one per sequence) keeps PairDataset's vectorized batch gather:
     ``Subset.__getitems__`` hands the whole batch of indices to it at once."""
     if not pieces:
         return None
-    pairs = _pairs(cfg, model_name, [p[0] for p in pieces], window, reverse_aug, corruption)
+    pairs = _pairs(cfg, model_name, [p[0] for p in pieces], window, reverse_aug, corruption,
+                   skips)
     n = len(pairs) // 2 if reverse_aug else len(pairs)
     index = []
-    for seq, a, b in pieces:
-        # windows of T pairs start every T-th pair: each pair once per epoch, as for the pair
-        # models (every start would cost T times the FlowNetS passes per epoch)
-        forward = pairs.indices(seq)[a:b:window]
-        index += forward.tolist()
-        if reverse_aug:  # PairDataset(reverse_aug=True) holds item i reversed at n + i
-            index += (forward + n).tolist()
+    for seq, a, b in pieces:  # samples [a, b) of consecutive pairs: scans a .. b - 1 + window
+        for k in skips:
+            # windows of T pairs start every T-th pair: each pair once per epoch, as for the
+            # pair models (every start would cost T times the FlowNetS passes per epoch)
+            last = b - 1 + window - window * k  # the last start whose scans stay in the piece
+            forward = pairs.indices(seq, k)[a:max(last + 1, a):window]
+            index += forward.tolist()
+            if reverse_aug:  # PairDataset(reverse_aug=True) holds item i reversed at n + i
+                index += (forward + n).tolist()
     return Subset(pairs, index)
 
 
@@ -101,9 +107,10 @@ def make_datasets(cfg: Config, model_name: str, split: Split, window: int,
     under ``train.corruption_aug``) and validation pieces (clean, as they are)."""
     from pco.augment import CorruptionMix, Mirrored
 
-    train = _subset(cfg, model_name, split.train, window, reverse_aug)
+    skips = cfg.train.skips
+    train = _subset(cfg, model_name, split.train, window, reverse_aug, skips=skips)
     if cfg.train.corruption_aug and train is not None:
-        versions = [_subset(cfg, model_name, split.train, window, reverse_aug, c)
+        versions = [_subset(cfg, model_name, split.train, window, reverse_aug, c, skips)
                     for c in corruptions_of(cfg)]
         train = CorruptionMix(train, versions, cfg.train.corruption_fraction, cfg.train.seed)
     if mirror_aug and train is not None:
