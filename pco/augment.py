@@ -144,3 +144,67 @@ class CorruptionMix(Dataset):
                 out[j] = item
         return out
 
+
+
+def yaw_target(y: torch.Tensor, angle: np.ndarray) -> torch.Tensor:
+    """``R T R^-1`` of 6-DoF poses (B, [T,] 6) for yaw rotations ``R = Rz(angle)`` (B,) (rad):
+    the relative pose between two scans whose points were both turned by ``R``."""
+    from pco.geometry import from_6dof, to_6dof
+
+    c, s = np.cos(angle), np.sin(angle)
+    R = np.tile(np.eye(4), (len(angle), 1, 1))
+    R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1] = c, -s, s, c
+    T = from_6dof(y.double().numpy())
+    R = R.reshape(len(angle), *([1] * (T.ndim - 3)), 4, 4)  # one turn per item, every pair
+    return torch.from_numpy(to_6dof(R @ T @ np.swapaxes(R, -1, -2))).to(y.dtype)
+
+
+class YawRotated(Dataset):
+    """``dataset`` with both scans of every item turned about the sensor's z axis by a random
+    whole number of panorama columns, at most ``max_deg`` either way, the target turned with
+    them (``yaw_target``): an exact augmentation of the panoramic encoding, whose column
+    ``c = floor((pi - theta) / dtheta)`` moves by ``-k`` when every azimuth theta grows by
+    ``k dtheta``. The car's heading in the image is then no longer always the same column,
+    so the forward motion has to be found in the scans rather than assumed (random yaw
+    rotations are the usual augmentation of point-cloud networks, e.g. PointNet's).
+
+    Each item draws its rotation from ``(seed, index, how often it was drawn)``: another angle
+    every epoch, the same run after run.
+    """
+
+    def __init__(self, dataset: Dataset, encoding: str, max_deg: float, seed: int = 0):
+        if encoding != "panoramic":
+            raise AugmentError(f"train.yaw_aug: exact for the panoramic encoding only, not "
+                               f"{encoding!r}; set train.yaw_aug: 0 for this model")
+        self.dataset, self.max_deg, self.seed = dataset, float(max_deg), int(seed)
+        self._draws = np.zeros(len(dataset), dtype=np.int64)
+
+    def __len__(self) -> int:
+        return len(self.dataset)
+
+    def _columns(self, index: np.ndarray, width: int) -> np.ndarray:
+        most = int(np.floor(self.max_deg / 360.0 * width))
+        out = np.empty(len(index), dtype=np.int64)
+        for j, i in enumerate(index):
+            rng = np.random.default_rng([self.seed, 17, int(i), int(self._draws[i])])
+            out[j] = rng.integers(-most, most + 1)
+            self._draws[i] += 1
+        return out
+
+    def _turn(self, items: list, index: np.ndarray) -> list:
+        x = torch.stack([it[0] for it in items])
+        y = torch.stack([it[1] for it in items])
+        k = self._columns(index, x.shape[-1])
+        x = torch.stack([torch.roll(xi, -int(ki), dims=-1) for xi, ki in zip(x, k)])
+        y = yaw_target(y, 2 * np.pi * k / x.shape[-1])
+        return list(zip(x, y))
+
+    def __getitem__(self, index):
+        index = int(index) % len(self)
+        return self._turn([self.dataset[index]], np.array([index]))[0]
+
+    def __getitems__(self, indices):
+        index = np.asarray(indices) % len(self)
+        items = (self.dataset.__getitems__(index.tolist()) if hasattr(self.dataset, "__getitems__")
+                 else [self.dataset[int(i)] for i in index])
+        return self._turn(items, index)

@@ -58,6 +58,9 @@ class DataConfig:
         default_factory=lambda: ["00", "01", "02", "03", "05", "06", "07", "08", "09"]
     )  # the paper's split (Section V-A)
     test: list[str] = field(default_factory=lambda: ["04", "10"])
+    # training drives held out whole, never trained on: they choose the best epoch and every
+    # recipe (pco.splits.validation_split); [] (the paper's split): the tails (train.val_fraction)
+    val: list[str] = field(default_factory=list)
     frames: int = 200  # frames per synthetic sequence (real KITTI: all of them)
     kitti_root: str | None = None  # real KITTI (PCO_KITTI_ROOT); None -> synthetic
     synthetic_root: str | None = None  # None -> <project>/data/synthetic-<profile>
@@ -136,6 +139,9 @@ class TrainConfig:
     # training pairs (i, i + k) for each k here, with their true relative pose (PairDataset);
     # [1] is the paper's consecutive pairs; evaluation always scores consecutive scans
     skips: list[int] = field(default_factory=lambda: [1])
+    # both scans of each pair turned about z by a random angle up to this (deg; 0: off), the
+    # target with them (pco.augment.YawRotated, panoramic models only)
+    yaw_aug: float = 0.0
     val_fraction: float = 0.0  # held-out tail of each training drive; 0: keep the last epoch
     standardize: bool = False  # inputs standardized by two training-set scalars (PoseModel)
     num_workers: int = 0
@@ -186,6 +192,11 @@ class Config:
     @property
     def uses_real_kitti(self) -> bool:
         return self.data.kitti_root is not None
+
+    @property
+    def validates(self) -> bool:
+        """Whether the trainings hold anything out to choose on (``data.val`` or the tails)."""
+        return bool(self.data.val) or self.train.val_fraction > 0
 
     @property
     def data_root(self) -> Path:
@@ -279,12 +290,17 @@ def _validate(cfg: Config) -> None:
          "train.dropout must be empty or in [0, 1)"),
         (cfg.model.width > 0, "model.width must be positive"),
         (0.0 <= t.val_fraction < 1.0, "train.val_fraction must be in [0, 1)"),
+        (0.0 <= t.yaw_aug <= 180.0, "train.yaw_aug must be in [0, 180] degrees"),
         (bool(t.skips) and all(isinstance(k, int) and k >= 1 for k in t.skips)
          and len(set(t.skips)) == len(t.skips), "train.skips must be distinct integers >= 1"),
         (0.0 < t.corruption_fraction <= 1.0, "train.corruption_fraction must be in (0, 1]"),
         (d.frames >= 2, "data.frames must be at least 2 (a pair)"),
         (set(d.train) <= set(d.sequences), "data.train must be a subset of data.sequences"),
         (set(d.test) <= set(d.sequences), "data.test must be a subset of data.sequences"),
+        (set(d.val) <= set(d.sequences), "data.val must be a subset of data.sequences"),
+        (not set(d.val) & (set(d.train) | set(d.test)),
+         "data.val (drives held out to choose on) must share no drive with data.train or "
+         "data.test"),
         (all(x > 0 for x in cfg.eval.segment_lengths), "eval.segment_lengths must be positive"),
         (cfg.sensor.beams >= 1 and cfg.sensor.azimuth_steps >= 8, "sensor.beams/azimuth_steps"),
         (cfg.curve.steps >= 1 and cfg.curve.seeds and cfg.curve.held_out

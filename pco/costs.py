@@ -29,15 +29,16 @@ def training_samples(cfg: Config, model_name: str, frames: dict[str, int] | None
     The same count ``pco.training_data.make_datasets`` gives, from frame counts alone:
     the pairs (or windows) of each training drive, less its validation tail.
     """
-    from pco.splits import tail_split
+    from pco.splits import skip_starts, validation_split
     from pco.training_data import window_for
 
     mcfg = for_model(cfg, model_name)
     t, window = mcfg.train, window_for(model_name, mcfg)
     frames = frames or frame_counts(mcfg)
-    counts = {s: max(frames[s] - window, 0) for s in mcfg.data.train}
-    split = tail_split(counts, t.val_fraction)
-    starts = sum(-(-(b - a) // window) for _, a, b in split.train)  # every window-th start
+    count = lambda seqs: {s: max(frames[s] - window, 0) for s in seqs}  # noqa: E731
+    split = validation_split(count(mcfg.data.train), t.val_fraction,
+                             count(mcfg.data.val) or None)
+    starts = sum(len(skip_starts(a, b, window, k)) for _, a, b in split.train for k in t.skips)
     return starts * (2 if t.reverse_aug else 1) * (2 if t.mirror_aug else 1)
 
 

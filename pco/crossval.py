@@ -146,8 +146,9 @@ def compare_on_validation(cfg: Config, model_name: str, grid: dict[str, list],
     """
     from pco.train import fit
 
-    if cfg.train.val_fraction <= 0:
-        raise ConfigError("comparing on validation needs train.val_fraction > 0")
+    if not cfg.validates:
+        raise ConfigError("comparing on validation needs data.val (held-out drives) or "
+                          "train.val_fraction > 0")
     candidates = settings(grid or {})
     cfgs = [with_overrides(cfg, s) for s in candidates]  # bad values fail before any training
     folder = new_run_dir(runs_dir or cfg.runs_dir, f"{model_name}-compare")

@@ -319,11 +319,13 @@ VALIDATION = "val"
 
 
 def pair_split(cfg: Config):
-    """The training and validation pairs of the pair models (``tail_split`` of the drives)."""
-    from pco.splits import tail_split
+    """The training and validation pairs of the pair models (``validation_split``: the
+    whole drives ``data.val``, else the tail of each training drive)."""
+    from pco.splits import validation_split
 
-    counts = {s: len(KittiOdometry(cfg.data_root, s)) - 1 for s in cfg.data.train}
-    return tail_split(counts, cfg.train.val_fraction)
+    count = lambda seqs: {s: len(KittiOdometry(cfg.data_root, s)) - 1 for s in seqs}  # noqa: E731
+    return validation_split(count(cfg.data.train), cfg.train.val_fraction,
+                            count(cfg.data.val) or None)
 
 
 def relative_targets(cfg: Config, sequence: str) -> np.ndarray:

@@ -116,5 +116,7 @@ def setup_notebook(profile: str | None = None, seed: int = 0, data: bool = True,
         print(f"pco profile '{cfg.name}' | python {platform.python_version()} | "
               f"torch {versions['torch']} on {device} | pyvista backend: {backend}")
         print(f"data: {kind} at {relative_path(cfg.data_root)}")  # not the machine's folders
-        print(f"sequences: train {', '.join(cfg.data.train)} | test {', '.join(cfg.data.test)}")
+        held = f" | held out to choose on {', '.join(cfg.data.val)}" if cfg.data.val else ""
+        print(f"sequences: train {', '.join(cfg.data.train)}{held} | test "
+              f"{', '.join(cfg.data.test)}")
     return cfg

@@ -59,15 +59,17 @@ def base_config(data_profile: str = "quick", recipe_profile: str = "paper",
     cfg = load_config(data_profile)
     recipe = load_config(recipe_profile)
     held = [str(s) for s in held_out]
-    bad = [s for s in held if s not in cfg.data.train]
+    drives = [*cfg.data.train, *cfg.data.val]  # the profile's own held-out drives included
+    bad = [s for s in held if s not in drives]
     if bad or not held:
         raise RecipeCheckError(f"held-out drives {held}: each must be one of {data_profile}'s "
-                               f"training drives {cfg.data.train} (never a test drive)")
+                               f"training drives {drives} (never a test drive)")
     out = copy.deepcopy(cfg)
     out.train = copy.deepcopy(recipe.train)
     out.train.num_workers = 0  # the CPU's two cores go to the training itself
     out.recipes = {}
-    out.data.train = [s for s in cfg.data.train if s not in held]
+    out.data.train = [s for s in drives if s not in held]
+    out.data.val = []  # the held-out drives are predicted after training (data.test)
     out.data.sequences = [*out.data.train, *held]
     out.data.test = held  # predicted after training; chosen on nothing
     out.data.synthetic_root = str(cfg.data_root)  # the data profile's drives, not a new set

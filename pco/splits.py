@@ -63,6 +63,29 @@ def tail_split(lengths: dict[str, int], val_fraction: float) -> Split:
     return split
 
 
+def validation_split(train: dict[str, int], val_fraction: float,
+                     held_out: dict[str, int] | None = None) -> Split:
+    """The split a training uses: whole ``held_out`` drives when given (``data.val``: drives
+    of the training set never trained on, so the epoch and every recipe are chosen on
+    streets the model has not seen), else the tail of each drive (``tail_split``)."""
+    if held_out:
+        both = sorted(set(train) & set(held_out))
+        if both:
+            raise SplitError(f"drive(s) {', '.join(both)} both trained on and held out "
+                             "(data.train and data.val)")
+        return Split(train=[(s, 0, n) for s, n in train.items()],
+                     val=[(s, 0, n) for s, n in held_out.items()])
+    return tail_split(train, val_fraction)
+
+
+def skip_starts(a: int, b: int, window: int, skip: int) -> range:
+    """First pairs of the training samples at frame skip ``skip`` inside the piece of
+    consecutive-pair samples [a, b): its scans a .. b - 1 + window, no scan outside it; a
+    window model's samples start every window-th pair."""
+    last = b - 1 + window - window * skip  # the last start whose scans stay in the piece
+    return range(a, max(last + 1, a), window)
+
+
 def kfold_splits(lengths: dict[str, int], k: int) -> list[Split]:
     """k folds over the training sequences: whole sequences if there are >= k, else blocks."""
     seqs = list(lengths)

@@ -173,7 +173,9 @@ def _data(cfg: Config, model_name: str, env: dist_.Env, sequences: list[str],
           split: Split | None, window: int | None, progress: bool | None) -> TrainingSets:
     """Data step: the dataset and its cache made by rank 0 (before training, never during
     it), then every rank's training and validation sets."""
-    dist_.run_on_rank0(prepare_data, cfg, model_name, sequences, progress)  # encode, then train
+    held_out = list(cfg.data.val) if split is None else []  # the default split reads them
+    dist_.run_on_rank0(prepare_data, cfg, model_name, [*sequences, *held_out],
+                       progress)  # encode, then train
     return training_sets(cfg, model_name, sequences, split, window)
 
 

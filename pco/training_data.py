@@ -14,7 +14,7 @@ from torch.utils.data import Dataset, Subset
 
 from pco.config import Config
 from pco.runs import TrainError
-from pco.splits import Split, tail_split
+from pco.splits import Split, skip_starts, validation_split
 
 SEQUENCE_MODELS = ("deepvo",)  # trained on windows of consecutive pairs
 
@@ -89,12 +89,12 @@ def _subset(cfg, model_name, pieces, window, reverse_aug, corruption=None,
                    skips)
     n = len(pairs) // 2 if reverse_aug else len(pairs)
     index = []
-    for seq, a, b in pieces:  # samples [a, b) of consecutive pairs: scans a .. b - 1 + window
+    for seq, a, b in pieces:
         for k in skips:
             # windows of T pairs start every T-th pair: each pair once per epoch, as for the
             # pair models (every start would cost T times the FlowNetS passes per epoch)
-            last = b - 1 + window - window * k  # the last start whose scans stay in the piece
-            forward = pairs.indices(seq, k)[a:max(last + 1, a):window]
+            starts = skip_starts(a, b, window, k)
+            forward = pairs.indices(seq, k)[starts.start:starts.stop:window]
             index += forward.tolist()
             if reverse_aug:  # PairDataset(reverse_aug=True) holds item i reversed at n + i
                 index += (forward + n).tolist()
@@ -105,7 +105,7 @@ def make_datasets(cfg: Config, model_name: str, split: Split, window: int,
                   reverse_aug: bool, mirror_aug: bool = False) -> tuple[Dataset, Dataset | None]:
     """Training pieces (reversed and mirrored too, if asked; a fraction from corrupted scans
     under ``train.corruption_aug``) and validation pieces (clean, as they are)."""
-    from pco.augment import CorruptionMix, Mirrored
+    from pco.augment import CorruptionMix, Mirrored, YawRotated
 
     skips = cfg.train.skips
     train = _subset(cfg, model_name, split.train, window, reverse_aug, skips=skips)
@@ -115,6 +115,8 @@ def make_datasets(cfg: Config, model_name: str, split: Split, window: int,
         train = CorruptionMix(train, versions, cfg.train.corruption_fraction, cfg.train.seed)
     if mirror_aug and train is not None:
         train = Mirrored(train, encoding_of(model_name), cfg.encoding.grid_extent)
+    if cfg.train.yaw_aug and train is not None:
+        train = YawRotated(train, encoding_of(model_name), cfg.train.yaw_aug, cfg.train.seed)
     return train, _subset(cfg, model_name, split.val, window, False)
 
 
@@ -133,12 +135,15 @@ class TrainingSets:
 def training_sets(cfg: Config, model_name: str, sequences: list[str],
                   split: Split | None = None, window: int | None = None) -> TrainingSets:
     """The training and validation datasets of ``model_name`` on ``sequences`` (prepared
-    first, ``prepare_data``): ``split`` by default the tail of each sequence
-    (``train.val_fraction``), refused when it validates on a test drive."""
+    first, ``prepare_data``): ``split`` by default the whole drives ``data.val`` held out,
+    else the tail of each sequence (``train.val_fraction``); refused when it validates on a
+    test drive."""
     t = cfg.train
     window = window_for(model_name, cfg, window)
     if split is None:
-        split = tail_split(sample_counts(cfg, model_name, sequences, window), t.val_fraction)
+        held_out = sample_counts(cfg, model_name, cfg.data.val, window) if cfg.data.val else None
+        split = validation_split(sample_counts(cfg, model_name, sequences, window),
+                                 t.val_fraction, held_out)
     leaks = sorted({p[0] for p in split.val} & set(cfg.data.test))
     if leaks:
         raise TrainError(f"validation on test sequence(s) {', '.join(leaks)} would pick the "

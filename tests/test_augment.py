@@ -99,3 +99,54 @@ def test_mirrored_dataset_appends_every_item_mirrored():
         assert torch.equal(bx, ds[i][0]) and torch.equal(by, ds[i][1])
     with pytest.raises(IndexError, match="out of range"):
         ds[10]
+
+
+def _rz(angle):
+    c, s = np.cos(angle), np.sin(angle)
+    R = np.eye(4)
+    R[:2, :2] = [[c, -s], [s, c]]
+    return R
+
+
+def test_yaw_turned_panorama_and_target_are_those_of_the_turned_scans():
+    from pco.augment import YawRotated, yaw_target
+
+    rng = np.random.default_rng(3)
+    rows, cols = rng.integers(0, H, 400), rng.permutation(W * H)[:400] % W
+    theta = np.pi - (cols + 0.5) * 2 * np.pi / W  # pixel centres, as above
+    phi = np.deg2rad(UP - (rows + 0.5) * (UP - DOWN) / H)
+    r = rng.uniform(3, 90, 400)
+    xyz = np.stack([r * np.cos(phi) * np.cos(theta), r * np.cos(phi) * np.sin(theta),
+                    r * np.sin(phi)], 1)
+    kw = dict(height=H, width=W, fov_up=UP, fov_down=DOWN)
+    k = 37  # columns: the points turned by 37 dtheta about z
+    R = _rz(2 * np.pi * k / W)
+    turned = (R[:3, :3] @ xyz.T).T
+    image = panoramic(np.c_[xyz, np.zeros(400)].astype(np.float32), **kw)
+    image_turned = panoramic(np.c_[turned, np.zeros(400)].astype(np.float32), **kw)
+    assert (image > 0).sum() > 300
+    assert np.array_equal(np.roll(image, -k, axis=-1), image_turned)
+    # the pose between the turned scans: a forward step becomes a step along the turned heading
+    v = np.array([[1.2, 0.05, 0.01, 0.002, -0.003, 0.02]])
+    got = yaw_target(torch.tensor(v), np.array([2 * np.pi * k / W])).numpy()
+    expected = to_6dof(R @ from_6dof(v) @ np.linalg.inv(R))
+    assert np.abs(got - expected).max() < 1e-12
+    assert got[0, 1] == pytest.approx(1.2 * np.sin(2 * np.pi * k / W) + 0.05 * np.cos(2 * np.pi * k / W))
+    assert got[0, 5] == pytest.approx(0.02, abs=1e-4)  # a turn about z keeps its yaw rate
+
+    base = _Pairs()
+    ds = YawRotated(base, "panoramic", max_deg=180.0, seed=0)
+    first = [ds[i] for i in range(len(ds))]
+    again = [ds[i] for i in range(len(ds))]  # the second epoch turns by other angles
+    moved = sum(not torch.equal(a[0], b[0]) for a, b in zip(first, again))
+    assert moved >= 3
+    width = base.x.shape[-1]
+    for (x, y), i in zip(first, range(len(ds))):  # each item a whole-column roll of its own,
+        shifts = [s for s in range(width) if torch.equal(torch.roll(base.x[i], -s, -1), x)]
+        assert len(shifts) == 1, f"item {i} is not a column roll of the original"
+        turn = np.array([2 * np.pi * shifts[0] / width])  # its target turned by the same angle
+        assert torch.allclose(y, yaw_target(base.y[i:i + 1], turn)[0], atol=1e-5)
+    twin = YawRotated(_Pairs(), "panoramic", max_deg=180.0, seed=0)
+    assert all(torch.equal(a[0], twin[i][0]) for i, a in enumerate(first))  # reproducible
+    with pytest.raises(AugmentError, match="panoramic encoding only"):
+        YawRotated(base, "pointnet", 30.0)

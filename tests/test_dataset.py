@@ -144,6 +144,33 @@ def test_reverse_augmentation_swaps_inputs_and_inverts_the_motion(cfg, tmp_path)
                                inverse(from_6dof(y.numpy().astype(float))), atol=1e-5)
 
 
+def test_several_frame_skips_give_each_pair_its_own_true_motion(cfg, tmp_path):
+    build_cache(cfg, "panoramic", ["00", "04"], workers=1, cache_dir=tmp_path)
+    ds = PairDataset(tmp_path, ["00", "04"], "panoramic", skip=[1, 3], reverse_aug=True)
+    n = (12 + 8) + (10 + 6)  # skip 1: 12 + 8 pairs, skip 3: 10 + 6
+    assert len(ds) == 2 * n
+    seq = KittiOdometry(cfg.data_root, "04")
+    i3 = ds.indices("04", 3)
+    np.testing.assert_array_equal(i3, np.arange(20 + 10, 20 + 16))  # after 00's skip-3 items
+    np.testing.assert_array_equal(ds.indices("04"), np.arange(12, 20))  # skip 1 by default
+    np.testing.assert_array_equal(ds.pairs("04", 3)[2], [2, 5])
+    x, y = ds[int(i3[2])]  # scans 2 and 5 of 04, and the motion between them
+    np.testing.assert_allclose(x[0].numpy(), panoramic(seq[2], cfg=cfg) / 255, atol=1e-7)
+    np.testing.assert_allclose(x[1].numpy(), panoramic(seq[5], cfg=cfg) / 255, atol=1e-7)
+    np.testing.assert_allclose(y.numpy(), to_6dof(inverse(seq.poses[2]) @ seq.poses[5]), atol=1e-6)
+    xr, yr = ds[n + int(i3[2])]  # reversed: 5 -> 2
+    np.testing.assert_allclose(yr.numpy(), to_6dof(inverse(seq.poses[5]) @ seq.poses[2]),
+                               atol=1e-6)
+    batch = ds[[int(i3[2]), 3, n + int(i3[2])]][1].numpy()  # mixed skips in one batch
+    np.testing.assert_array_equal(batch[[0, 2]], np.stack([y.numpy(), yr.numpy()]))
+    np.testing.assert_array_equal(batch[1], ds[3][1].numpy())
+    with pytest.raises(CacheError, match="skip 2 is not one"):
+        ds.indices("04", 2)
+    for bad in ([1, 1], [0, 2], []):
+        with pytest.raises(CacheError, match="distinct frame skips"):
+            PairDataset(tmp_path, ["04"], "panoramic", skip=bad)
+
+
 def test_windows_of_consecutive_pairs_and_3d_encodings(cfg, tmp_path):
     for name in ("panoramic", "pointnet", "pointgrid"):
         build_cache(cfg, name, ["04"], workers=1, cache_dir=tmp_path)

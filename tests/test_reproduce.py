@@ -125,21 +125,33 @@ def test_the_estimate_counts_only_the_trainings_not_finished_yet(plan, results, 
 
 
 @pytest.mark.parametrize("model", ["deeppco", "two_stream", "deepvo", "pointnet"])
-@pytest.mark.parametrize("recipe", [{}, {"reverse_aug": False}, {"val_fraction": 0.3}])
+@pytest.mark.parametrize("recipe", [{}, {"reverse_aug": False}, {"val_fraction": 0.3},
+                                    {"skips": [1, 3], "val_fraction": 0.3}])
 def test_training_samples_from_frame_counts_equal_the_training_set(tiny_root, model, recipe):
     """The plan counts an epoch's samples without a cache: exactly what training iterates."""
     from pco.config import for_model, load_config
     from pco.plan import training_samples
-    from pco.splits import tail_split
-    from pco.training_data import make_datasets, prepare_data, sample_counts, window_for
+    from pco.training_data import training_sets
 
     cfg = load_config("tiny", {"recipes": {model: recipe}} if recipe else None)
     mcfg = for_model(cfg, model)
-    prepare_data(mcfg, model, mcfg.data.train)
-    t, window = mcfg.train, window_for(model, mcfg)
-    split = tail_split(sample_counts(mcfg, model, mcfg.data.train, window), t.val_fraction)
-    train_ds, _ = make_datasets(mcfg, model, split, window, t.reverse_aug, t.mirror_aug)
-    assert training_samples(cfg, model) == len(train_ds)
+    sets = training_sets(mcfg, model, mcfg.data.train)
+    assert training_samples(cfg, model) == len(sets.train)
+    if recipe.get("skips"):  # no frame-skip pair reaches into the validation tail
+        (seq, a, b), = sets.split.train
+        (_, va, vb), = sets.split.val
+        assert b == va
+        subset = sets.train
+        while not hasattr(subset, "indices"):  # Mirrored(Subset(PairDataset))
+            subset = subset.dataset
+        ds = subset.dataset
+        items = ds._items[np.asarray(subset.indices) % len(ds._items)]
+        window = sets.window
+        last_scan = items[:, 1] + window * items[:, 2]
+        assert last_scan.max() <= b - 1 + window  # the piece's last scan at most
+        if window == 1:  # and every pair that fits is taken
+            assert last_scan.max() == b
+        assert set(items[:, 2]) == set(recipe["skips"])
 
 
 @pytest.mark.parametrize("name", TABLES)

@@ -52,6 +52,38 @@ def recipe_check_line(cfg) -> list[str]:
             f"({where}).", ""]
 
 
+def claims_part(table) -> list[str]:
+    """The paper's three claims: a sentence each and the rows they are built from."""
+    from pco.claims import ALPHA, sentences
+
+    return ["## The paper's three claims, on these runs", "",
+            "Each claim per test drive and metric, by a t-test over the seeds: paired where the "
+            "runs pair up (claim 2: the two heads of each DeepPCO run; claim 3: two and one "
+            "branch trained with the same seed), against the best other network's single run "
+            f"for claim 1. A row holds when p < {ALPHA:g} puts the paper's side lower, does not "
+            "hold when it puts it higher, and otherwise the seeds cannot tell (`pco.claims`).",
+            "", *[f"- {line}" for line in sentences(table)], "",
+            table.to_markdown(floatfmt=".4f"), ""]
+
+
+def validation_name(cfg) -> str:
+    """What the trainings hold out to choose on, in a few words ('' for nothing)."""
+    if cfg.data.val:
+        return f"held-out drives {' and '.join(cfg.data.val)}"
+    return "validation tails" if cfg.train.val_fraction > 0 else ""
+
+
+def validation_text(cfg) -> str:
+    """One sentence on what the validation set is and what it can see."""
+    if cfg.data.val:
+        return (f"Whole drives {', '.join(cfg.data.val)} of the training set, never trained on "
+                f"(`data.val`): streets and speeds the networks have not seen, as on a test "
+                "drive; each run's best epoch was chosen on them.")
+    return (f"The last {cfg.train.val_fraction:.0%} of each training drive, held out from "
+            "training: the same streets and speeds as the training pairs, so they measure "
+            "fit more than generalisation.")
+
+
 def table_ii_text(cfg) -> list[str]:
     """What Table II's rows are: sub-networks trained alone, or DeepPCO's heads, and why."""
     n = len(cfg.train.seeds)
@@ -64,8 +96,7 @@ def table_ii_text(cfg) -> list[str]:
             "the sub-networks share no weight and the loss is a sum over them, so each takes the "
             "steps it would take alone. What couples them: both keep DeepPCO's best epoch, "
             "chosen on the combined prediction's validation loss"
-            + (f" (`train.val_fraction` {cfg.train.val_fraction:g})" if cfg.train.val_fraction
-               else " (none here: the last epoch)")
+            + f" ({validation_name(cfg) or 'none here: the last epoch'})"
             + ", and on a GPU in float16 one gradient scaler serves both.", ""]
 
 
@@ -97,11 +128,10 @@ def write_report(cfg, out: Path, tables: dict, minutes: float, device: str,
     ]
     if "table_i_validation" in tables:
         parts += [
-            "## Table I on the validation tails (what every choice was made on)", "",
-            f"The last {cfg.train.val_fraction:.0%} of each training drive, held out from "
-            "training; the mean-motion predictor outputs the mean relative pose of the "
-            "training pairs. The test drives below were never used to decide anything.", "",
-            md(tables["table_i_validation"]), ""]
+            f"## Table I on the {validation_name(cfg)} (what every choice was made on)", "",
+            validation_text(cfg) + " The mean-motion predictor outputs the mean relative pose "
+            "of the training pairs. The test drives below were never used to decide anything.",
+            "", md(tables["table_i_validation"]), ""]
     parts += [
         "## Table I: per-frame relative pose RMSE on the test sequences", "",
         "Ours (the mean-motion predictor always outputs the training pairs' mean relative pose; "
@@ -131,6 +161,7 @@ def write_report(cfg, out: Path, tables: dict, minutes: float, device: str,
         "orientation from the FlowNet one), as the paper's Table III repeats its Table II's "
         "means.", "", md(tables["table_iii"]), "",
         "The paper's:", "", md(tables["table_iii_paper"]), "",
+        *claims_part(tables["claims"]),
         "## Figures", "", *[f"![{p.stem}](figures/{p.name})" for p in sorted((out / "figures").glob("*.png"))],
     ]
     if beyond:

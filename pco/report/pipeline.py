@@ -203,7 +203,7 @@ def evaluate_all(cfg, runs: list[tuple[str, int]], run_dirs: dict) -> Scores:
         scfg = _seeded(cfg, seed)
         run = run_dirs[ex.training_model(model, cfg), seed]
         evaluated[model, seed] = ex.evaluate_run(scfg, model, run)
-        if cfg.train.val_fraction > 0:
+        if cfg.validates:
             validated[model, seed] = {ex.VALIDATION: ex.evaluate_validation(scfg, model, run)}
     results = {m: evaluated[m, cfg.train.seed] for m in ex.TABLE_I_MODELS}
     table2 = {m: [evaluated[m, s] for s in cfg.train.seeds] for m in per_seed}

@@ -17,6 +17,7 @@ def write_tables(cfg, out: Path, results: dict, table2: dict, icp: dict, mean_mo
     """
     from pco import paper
     from pco.ablations import mean_results
+    from pco.claims import claims_table
     from pco.evaluate import COLLAPSE_RATIO
     from pco.tables import mark_collapsed, metrics_table, table_i, write_table
 
@@ -44,6 +45,7 @@ def write_tables(cfg, out: Path, results: dict, table2: dict, icp: dict, mean_mo
         "kitti_metric_paper": metrics_table(label(paper.KITTI_04),
                                             ("t_err_pct", "r_err_deg_per_100m", "r_err_deg_per_m")),
     }
+    tables["claims"] = claims_table(results, table2, cfg.data.test)
     if validation:
         tables["table_i_validation"] = validation_table(validation, seeds_label)
     tables["test_drive_halves"] = halves_table(cfg, results["deeppco"])
