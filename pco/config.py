@@ -130,6 +130,9 @@ class TrainConfig:
     lr: float = 1e-4  # Section V-B
     lr_step: int = 10  # halve the rate every 10 epochs (Section V-B)
     lr_gamma: float = 0.5
+    # "step": x lr_gamma every lr_step epochs (Section V-B); "cosine": from lr to zero over
+    # the epochs, stepped once per epoch (the suite's option)
+    lr_schedule: str = "step"
     betas: list[float] = field(default_factory=lambda: [0.9, 0.999])  # Adam (Section V-B)
     k: float = 100.0  # orientation weight of the loss, Eq. (6)
     # --- the suite's additions: off here (the paper), switched on by quick and tiny ---
@@ -286,6 +289,7 @@ def _validate(cfg: Config) -> None:
         (len(e.grid_extent) == 6, "encoding.grid_extent needs 6 numbers"),
         (t.epochs >= 1 and t.batch_size >= 1, "train.epochs and train.batch_size must be >= 1"),
         (t.lr > 0, "train.lr must be positive"),
+        (t.lr_schedule in ("step", "cosine"), "train.lr_schedule: step|cosine"),
         (t.dropout is None or (isinstance(t.dropout, (int, float)) and 0 <= t.dropout < 1),
          "train.dropout must be empty or in [0, 1)"),
         (cfg.model.width > 0, "model.width must be positive"),

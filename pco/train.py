@@ -199,11 +199,15 @@ def _model(cfg: Config, model_name: str, env: dist_.Env, data: TrainingSets,
 
 
 def _optimiser_and_schedule(s: _Training) -> None:
-    """Adam, the step schedule (halved every ``lr_step`` epochs) and, for float16, a scaler."""
+    """Adam, the schedule (``train.lr_schedule``: halved every ``lr_step`` epochs, Section
+    V-B, or a cosine to zero over the epochs) and, for float16, a scaler."""
     t = s.cfg.train
     s.optimizer = _adam(s.model, t, s.env.device)
-    s.scheduler = torch.optim.lr_scheduler.StepLR(s.optimizer, step_size=t.lr_step,
-                                                  gamma=t.lr_gamma)
+    if t.lr_schedule == "cosine":  # the last epochs at a small rate: the weights settle
+        s.scheduler = torch.optim.lr_scheduler.CosineAnnealingLR(s.optimizer, T_max=t.epochs)
+    else:
+        s.scheduler = torch.optim.lr_scheduler.StepLR(s.optimizer, step_size=t.lr_step,
+                                                      gamma=t.lr_gamma)
     s.scaler = torch.amp.GradScaler("cuda") if s.amp_dtype == torch.float16 else None
 
 

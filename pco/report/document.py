@@ -19,11 +19,14 @@ def recipes_markdown(cfg) -> str:
     lines = []
     for model in dict.fromkeys((*ex.TABLE_I_MODELS, *ex.TABLE_III_MODELS)):
         t = for_model(cfg, model).train
-        extras = [name for name, on in (("reverse", t.reverse_aug), ("mirror", t.mirror_aug))
-                  if on]
+        extras = [name for name, on in (("reverse", t.reverse_aug), ("mirror", t.mirror_aug),
+                                        (f"yaw up to {t.yaw_aug:g} deg", t.yaw_aug)) if on]
+        schedule = ("to zero on a cosine" if t.lr_schedule == "cosine"
+                    else f"halved every {t.lr_step}")
+        pairs = f", pairs (i, i + k) for k in {t.skips}" if t.skips != [1] else ""
         recipe = cfg.recipes.get(model)
         lines.append(f"- `{model}`: {t.epochs} epochs, batch {t.batch_size}, lr {t.lr:g} "
-                     f"halved every {t.lr_step}, augmentation: {', '.join(extras) or 'none'}"
+                     f"{schedule}{pairs}, augmentation: {', '.join(extras) or 'none'}"
                      + (f"; its own recipe: {recipe}" if recipe else ""))
     return "\n".join(lines)
 
