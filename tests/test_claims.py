@@ -101,3 +101,17 @@ def test_runs_that_do_not_pair_up_are_refused():
         claims.two_branches(t2, ["04"])
     with pytest.raises(claims.ClaimError, match="deeppco_single_branch"):
         claims.two_branches({"deeppco": t2["deeppco"]}, ["04"])
+
+
+def test_the_readme_reads_the_same_sentences_back_from_the_report_table(tmp_path):
+    from pco.report.publishing import claims_lines
+    from pco.tables import write_table
+
+    results = {m: {d: {"t_rel_m": 0.2, "r_rel_deg": 0.5} for d in ("04", "10")}
+               for m in ("two_stream", "deeppco")}
+    table = claims.claims_table(results, table2(), ["04", "10"])
+    write_table(table, tmp_path / "claims")
+    lines = claims_lines(tmp_path / "claims.csv")
+    assert lines[2:5] == [f"- {s}" for s in claims.sentences(table)]
+    assert "04 t_rel" in "".join(lines)  # the drive read back as text, not the number 4
+    assert claims_lines(tmp_path / "missing.csv") == []

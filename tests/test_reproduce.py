@@ -14,7 +14,8 @@ from pco.config import PROJECT_ROOT
 T_REL = "t_rel (m)"  # Table I's header of the reading compared with the paper
 TABLES = ["table_i", "table_i_paper", "table_ii", "table_ii_paper", "table_iii", "table_iii_paper",
           "kitti_metric", "kitti_metric_paper", "table_ii_runs_translation_subnet",
-          "table_ii_runs_flownet_subnet", "table_i_validation", "test_drive_halves", "drives"]
+          "table_ii_runs_flownet_subnet", "table_i_validation", "test_drive_halves", "drives",
+          "claims"]
 NOTEBOOKS = [f"{p.stem}" for p in sorted((PROJECT_ROOT / "notebooks").glob("0[1-8]-*.ipynb"))]
 
 
@@ -189,8 +190,12 @@ def test_figures_notebooks_report(results):
     report = (folder / "REPORT.md").read_text()
     assert "Table I" in report and "KISS-ICP" in report and "nan" not in report.lower()
     for section in ("Table I on the validation tails", "How the test drives differ",
-                    "What each model was trained with"):
+                    "What each model was trained with", "The paper's three claims"):
         assert section in report, section
+    claims = pd.read_csv(folder / "tables" / "claims.csv", dtype={"drive": str})
+    assert len(claims) == 3 * 2 * 2  # claims x test drives x (t_rel, r_rel)
+    assert set(claims.verdict) <= {"holds", "does not hold", "cannot tell"}
+    assert report.count("- Claim ") == 3
     assert (folder / "config.yaml").is_file()
 
 

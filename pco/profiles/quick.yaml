@@ -4,6 +4,11 @@
 name: quick
 data:
   sequences: ["00", "01", "02", "03", "04", "05", "06", "07", "08", "09", "10"]
+  train: ["00", "01", "02", "03", "05", "06", "07"]
+  # held out whole from every training: they pick each run's best epoch and every recipe
+  # below, on streets and speeds no network has seen (08 slow, 09 fast; README, "The
+  # training recipe"); the tails of the training drives share their streets and cannot
+  val: ["08", "09"]
   frames: 200                       # per synthetic sequence
 sensor:
   azimuth_steps: 1024               # ~60k returns: two per pixel of a 16x512 image

@@ -31,7 +31,8 @@ def readme_results(folder: Path) -> str:
              f"({relative_path(Path(folder) / 'REPORT.md')}), the last quick reproduction. "
              "What it shows, in sentences built from its tables (`pco.verdicts`):", "",
              bullet_block(summary(folder)), "",
-             "Validation tails (what every choice was made on):", "",
+             *claims_lines(tables / "claims.csv"),
+             f"{validation_heading(folder)} (what every choice was made on):", "",
              (tables / "table_i_validation.md").read_text().strip(), "",
              "Test drives (reported as they came, never used to decide):", "",
              (tables / "table_i.md").read_text().strip(), "",
@@ -42,6 +43,29 @@ def readme_results(folder: Path) -> str:
                   (tables / "notebook_times.md").read_text().strip(), ""]
     parts += [README_BLOCK[1]]
     return "\n".join(parts)
+
+
+def validation_heading(folder: Path) -> str:
+    """What the published run validated on, from its config.yaml: held-out drives or tails."""
+    import yaml
+
+    config = Path(folder) / "config.yaml"
+    held = (yaml.safe_load(config.read_text()) or {}).get("data", {}).get("val") \
+        if config.is_file() else None
+    return f"Held-out drives {' and '.join(held)}" if held else "Validation tails"
+
+
+def claims_lines(csv: Path) -> list[str]:
+    """The paper's three claims, a sentence each, from the report's claims table."""
+    import pandas as pd
+
+    from pco.claims import sentences
+
+    if not csv.is_file():
+        return []
+    table = pd.read_csv(csv, index_col=[0, 1, 2], dtype={"drive": str})
+    return ["The paper's three claims on these runs (`pco.claims`, the report's section):", "",
+            *[f"- {line}" for line in sentences(table)], ""]
 
 
 def readings_line(csv: Path) -> list[str]:
