@@ -177,7 +177,11 @@ def compare_on_validation(cfg: Config, model_name: str, grid: dict[str, list],
                         "r_rel_deg": float(np.mean([r["r_rel_deg"] for r in mine]))})
     best = min(summary, key=lambda r: r["t_rel_m"])
     _append(folder, {"best": best}, True)
-    lines = [f"# {model_name} on the validation tails of profile `{cfg.name}`", "",
+    where = (f"held-out drives {', '.join(cfg.data.val)}" if cfg.data.val
+             else "the validation tails")
+    lines = [f"# {model_name} on {where} of profile `{cfg.name}`", "",
+             "t_rel at each run's best epoch, pooled over the validation pairs; the mean-motion "
+             f"predictor (the training pairs' mean) scores {_floor(cfg):.4f} m there.", "",
              "| setting | " + " | ".join(f"seed {s}: t_rel (m)" for s in seeds)
              + " | mean t_rel (m) | mean r_rel (deg) |",
              "|:--|" + "--:|" * (len(seeds) + 2)]
@@ -191,6 +195,13 @@ def compare_on_validation(cfg: Config, model_name: str, grid: dict[str, list],
     if verbose:
         print("\n" + "\n".join(lines) + f"\n\n(written to {folder / 'compare.md'})")
     return {"dir": folder, "results": results, "summary": summary, "best": best}
+
+
+def _floor(cfg: Config) -> float:
+    """The mean-motion predictor's t_rel on the validation pairs (what a setting must beat)."""
+    from pco.experiments import mean_motion_validation
+
+    return mean_motion_validation(cfg)["t_rel_m"]
 
 
 def _rank() -> int:

@@ -152,7 +152,9 @@ def drives_table(cfg):
     for seq in cfg.data.sequences:
         motion = relative_targets(cfg, seq)[:, 0]
         filled = _coverage(cfg, seq)
-        rows[seq] = {"split": "test" if seq in cfg.data.test else "train",
+        split = ("test" if seq in cfg.data.test else "held out" if seq in cfg.data.val
+                 else "train")
+        rows[seq] = {"split": split,
                      "forward motion (m/frame)": float(motion.mean()),
                      "min pixels with a return (%)": 100.0 * float(filled.min()),
                      "mean pixels with a return (%)": 100.0 * float(filled.mean())}
