@@ -132,10 +132,11 @@ def test_training_samples_from_frame_counts_equal_the_training_set(tiny_root, mo
     """The plan counts an epoch's samples without a cache: exactly what training iterates."""
     from pco.config import for_model, load_config
     from pco.plan import training_samples
-    from pco.training_data import training_sets
+    from pco.training_data import prepare_data, training_sets
 
     cfg = load_config("tiny", {"recipes": {model: recipe}} if recipe else None)
     mcfg = for_model(cfg, model)
+    prepare_data(mcfg, model, mcfg.data.train)
     sets = training_sets(mcfg, model, mcfg.data.train)
     assert training_samples(cfg, model) == len(sets.train)
     if recipe.get("skips"):  # no frame-skip pair reaches into the validation tail
