@@ -130,3 +130,19 @@ def test_the_command_names_what_is_wrong(capsys):
     assert "pco curve: profile 'tiny'" in capsys.readouterr().out
     assert cli(["curve", "--profile", "nope"]) == 2
     assert "profile 'nope'" in capsys.readouterr().err
+
+
+def test_a_curve_made_before_a_new_setting_is_not_stale_until_that_setting_changes():
+    import json
+
+    from pco.config import load_config
+    from pco.crossval import with_overrides
+
+    cfg = load_config("tiny")
+    saved = json.loads(json.dumps(curve.identity(cfg)))
+    del saved["training"]["train"]["yaw_aug"]  # as written by a pco without that setting
+    del saved["training"]["train"]["skips"]
+    assert all(curve.same_identity(saved, curve.identity(cfg)).values())
+    changed = with_overrides(cfg, {"train.yaw_aug": 90.0})
+    same = curve.same_identity(saved, curve.identity(changed))
+    assert same == {**{k: True for k in same}, "training": False}

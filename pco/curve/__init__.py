@@ -29,8 +29,8 @@ from __future__ import annotations
 
 from pco.curve.design import (MODEL, PAPER_PAIRS, SCORES, TARGET_GAIN, CurveError, curve_config,
                               curve_drives, curve_frames, finished, identity, per_drive,
-                              report_folder, run_folder, schedule, scoring_config, split_for,
-                              tail_of)
+                              report_folder, run_folder, same_identity, schedule, scoring_config,
+                              split_for, tail_of)
 from pco.curve.findings import (LABELS, curve_rows, display_table, power_law, read_curve,
                                 summarise, verdict, write_curve)
 from pco.curve.plan import CurvePlan, plan_curve
@@ -39,7 +39,7 @@ from pco.curve.runs import run_curve, run_point
 __all__ = [
     "MODEL", "PAPER_PAIRS", "SCORES", "TARGET_GAIN", "CurveError", "curve_config",
     "curve_drives", "curve_frames", "finished", "identity", "per_drive", "report_folder",
-    "run_folder", "schedule", "scoring_config", "split_for", "tail_of", "LABELS",
+    "run_folder", "same_identity", "schedule", "scoring_config", "split_for", "tail_of", "LABELS",
     "curve_rows", "display_table", "power_law", "read_curve", "summarise", "verdict",
     "write_curve", "CurvePlan", "plan_curve", "run_curve", "run_point",
 ]

@@ -108,15 +108,30 @@ def identity(cfg: Config) -> dict:
     stale)."""
     from pco.data.synthetic import VERSION
 
-    train = training_identity(curve_config(cfg).to_dict())
+    return {"training": training_part(curve_config(cfg).to_dict()),
+            "world": None if cfg.uses_real_kitti else VERSION,
+            "held_out": list(cfg.curve.held_out), "held_out_frames": cfg.data.frames,
+            "drives": curve_drives(cfg), "steps": cfg.curve.steps}
+
+
+def training_part(values: dict) -> dict:
+    """The identity's training settings from a config dict, a saved identity's too: settings
+    a newer pco added read at their defaults (``training_identity``), so that a curve made
+    before them is not taken as stale while they are left at what it was made with."""
+    train = training_identity(values)
     train.pop("recipes"), train.pop("name")  # DeepPCO's recipe is merged into train already
-    for key in ("synthetic_root", "kitti_root", "sequences", "train", "test"):
+    for key in ("synthetic_root", "kitti_root", "sequences", "train", "test", "val"):
         train["data"].pop(key, None)
     for key in ("seed", "seeds", "num_workers"):  # each run sets its seed
         train["train"].pop(key, None)
-    return {"training": train, "world": None if cfg.uses_real_kitti else VERSION,
-            "held_out": list(cfg.curve.held_out), "held_out_frames": cfg.data.frames,
-            "drives": curve_drives(cfg), "steps": cfg.curve.steps}
+    return train
+
+
+def same_identity(saved: dict, now: dict) -> dict:
+    """Which parts of a saved identity differ from ``now`` (its training read as today)."""
+    saved = {**saved, "training": training_part(saved.get("training") or {})}
+    now = json.loads(json.dumps(now))
+    return {key: saved.get(key) == now[key] for key in now}
 
 
 def run_folder(cfg: Config, n: int, seed: int) -> Path:
@@ -129,7 +144,8 @@ def finished(cfg: Config, n: int, seed: int) -> dict | None:
     if not path.is_file():
         return None
     saved = json.loads(path.read_text())
-    return saved["row"] if saved.get("identity") == json.loads(json.dumps(identity(cfg))) else None
+    same = same_identity(saved.get("identity") or {}, identity(cfg))
+    return saved["row"] if all(same.values()) else None
 
 
 def report_folder(cfg: Config) -> Path:

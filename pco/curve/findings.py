@@ -10,7 +10,8 @@ import numpy as np
 
 from pco.config import Config, for_model, relative_path
 from pco.curve.design import (MODEL, PAPER_PAIRS, SCORES, TARGET_GAIN, CurveError,
-                              curve_config, curve_drives, identity, report_folder)
+                              curve_config, curve_drives, identity, report_folder,
+                              same_identity)
 from pco.curve.runs import run_curve
 
 
@@ -165,8 +166,8 @@ def read_curve(cfg: Config) -> tuple[list[dict], list[str]]:
                          f"`make curve PROFILE={cfg.name}` makes it")
     rows = pd.read_csv(folder / "runs.csv").to_dict("records")
     saved = json.loads((folder / "identity.json").read_text())
-    now = json.loads(json.dumps(identity(cfg)))
-    stale = [f"{key} changed since it was made" for key in now if saved.get(key) != now[key]]
+    same = same_identity(saved, identity(cfg))
+    stale = [f"{key} changed since it was made" for key, ok in same.items() if not ok]
     return rows, stale
 
 
