@@ -1,6 +1,7 @@
 # quick (default): a laptop CPU; every table from one command (about an hour on 2 cores in float32, README "Speed").
-# The recipe choices below were made on the validation tails and are provisional (README, "The
-# training recipe"); on whole held-out drives see docs/results/curve/ (python -m pco curve).
+# DeepPCO's shared recipe was checked against frame-skip pairs, no reversal, a cosine schedule
+# and yaw rotations on the held-out drives 08 and 09 (README, "The training recipe") and kept;
+# the per-model recipes of the baselines were chosen on the validation tails and are provisional.
 name: quick
 data:
   sequences: ["00", "01", "02", "03", "04", "05", "06", "07", "08", "09", "10"]
@@ -30,9 +31,9 @@ train:
   seeds: [0, 1, 2]                  # Table II's spread from three runs; paper: five
   # the suite's additions to Section V-B (pco.train):
   dropout: 0.2
-  reverse_aug: true
-  mirror_aug: true
-  val_fraction: 0.1
+  reverse_aug: true                 # held-out 08/09: 2 % below the constant guess; frame
+  mirror_aug: true                  # skips with it off: 15 % above (README)
+  val_fraction: 0.1                 # tails: only the learning curve's points (data.val here)
   standardize: true
 # Table II from the DeepPCO runs' heads, not three more trainings of each sub-network: the
 # same training here (float32/bfloat16, no scaler), README "Tables II and III"

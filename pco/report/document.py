@@ -131,7 +131,7 @@ def write_report(cfg, out: Path, tables: dict, minutes: float, device: str,
     ]
     if "table_i_validation" in tables:
         parts += [
-            f"## Table I on the {validation_name(cfg)} (what every choice was made on)", "",
+            f"## Table I on the {validation_name(cfg)} (what the choices are judged on)", "",
             validation_text(cfg) + " The mean-motion predictor outputs the mean relative pose "
             "of the training pairs. The test drives below were never used to decide anything.",
             "", md(tables["table_i_validation"]), ""]

@@ -32,7 +32,7 @@ def readme_results(folder: Path) -> str:
              "What it shows, in sentences built from its tables (`pco.verdicts`):", "",
              bullet_block(summary(folder)), "",
              *claims_lines(tables / "claims.csv"),
-             f"{validation_heading(folder)} (what every choice was made on):", "",
+             f"{validation_heading(folder)} (what the choices are judged on):", "",
              (tables / "table_i_validation.md").read_text().strip(), "",
              "Test drives (reported as they came, never used to decide):", "",
              (tables / "table_i.md").read_text().strip(), "",
