@@ -1,4 +1,5 @@
-"""Mirror augmentation: each training pair also seen as the drive mirrored left to right.
+"""Augmentations: each training pair also seen mirrored left to right, turned about z
+(``YawRotated``), or from corrupted scans (``CorruptionMix``).
 
 Mirroring the world in the Velodyne x-z plane (y -> -y, the reflection ``S = diag(1, -1, 1)``)
 turns a relative pose ``T`` into ``S T S``: the translation becomes ``(tx, -ty, tz)`` and,

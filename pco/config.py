@@ -58,8 +58,7 @@ class DataConfig:
         default_factory=lambda: ["00", "01", "02", "03", "05", "06", "07", "08", "09"]
     )  # the paper's split (Section V-A)
     test: list[str] = field(default_factory=lambda: ["04", "10"])
-    # training drives held out whole, never trained on: they choose the best epoch and every
-    # recipe (pco.splits.validation_split); [] (the paper's split): the tails (train.val_fraction)
+    # training drives held out whole to choose on (splits.validation_split); []: the tails
     val: list[str] = field(default_factory=list)
     frames: int = 200  # frames per synthetic sequence (real KITTI: all of them)
     kitti_root: str | None = None  # real KITTI (PCO_KITTI_ROOT); None -> synthetic
@@ -130,21 +129,15 @@ class TrainConfig:
     lr: float = 1e-4  # Section V-B
     lr_step: int = 10  # halve the rate every 10 epochs (Section V-B)
     lr_gamma: float = 0.5
-    # "step": x lr_gamma every lr_step epochs (Section V-B); "cosine": from lr to zero over
-    # the epochs, stepped once per epoch (the suite's option)
-    lr_schedule: str = "step"
+    lr_schedule: str = "step"  # x lr_gamma every lr_step epochs (V-B), or "cosine" to zero
     betas: list[float] = field(default_factory=lambda: [0.9, 0.999])  # Adam (Section V-B)
     k: float = 100.0  # orientation weight of the loss, Eq. (6)
     # --- the suite's additions: off here (the paper), switched on by quick and tiny ---
     dropout: float | None = None  # FC heads; None: each model's own rate (the paper gives none)
     reverse_aug: bool = False  # add each pair reversed with the inverted pose
     mirror_aug: bool = False  # add each pair mirrored left-right (pco.augment)
-    # training pairs (i, i + k) for each k here, with their true relative pose (PairDataset);
-    # [1] is the paper's consecutive pairs; evaluation always scores consecutive scans
-    skips: list[int] = field(default_factory=lambda: [1])
-    # both scans of each pair turned about z by a random angle up to this (deg; 0: off), the
-    # target with them (pco.augment.YawRotated, panoramic models only)
-    yaw_aug: float = 0.0
+    skips: list[int] = field(default_factory=lambda: [1])  # training pairs (i, i+k) (PairDataset)
+    yaw_aug: float = 0.0  # deg: each pair turned about z by up to this (augment.YawRotated)
     val_fraction: float = 0.0  # held-out tail of each training drive; 0: keep the last epoch
     standardize: bool = False  # inputs standardized by two training-set scalars (PoseModel)
     num_workers: int = 0

@@ -319,13 +319,11 @@ VALIDATION = "val"
 
 
 def pair_split(cfg: Config):
-    """The training and validation pairs of the pair models (``validation_split``: the
-    whole drives ``data.val``, else the tail of each training drive)."""
+    """The pair models' training and validation pairs (held-out drives, else tails)."""
     from pco.splits import validation_split
 
     count = lambda seqs: {s: len(KittiOdometry(cfg.data_root, s)) - 1 for s in seqs}  # noqa: E731
-    return validation_split(count(cfg.data.train), cfg.train.val_fraction,
-                            count(cfg.data.val) or None)
+    return validation_split(count(cfg.data.train), cfg.train.val_fraction, count(cfg.data.val))
 
 
 def relative_targets(cfg: Config, sequence: str) -> np.ndarray:
