@@ -99,3 +99,56 @@ def test_mirrored_dataset_appends_every_item_mirrored():
         assert torch.equal(bx, ds[i][0]) and torch.equal(by, ds[i][1])
     with pytest.raises(IndexError, match="out of range"):
         ds[10]
+
+
+class _Tagged(torch.utils.data.Dataset):
+    """n items whose x says which dataset (``tag``) and which item they are."""
+
+    def __init__(self, n, tag):
+        self.n, self.tag = n, tag
+
+    def __len__(self):
+        return self.n
+
+    def __getitem__(self, i):
+        return torch.tensor([float(self.tag), float(i)]), torch.zeros(6)
+
+
+def _versions(mix):
+    return np.array([int(mix[i][0][0]) for i in range(len(mix))])
+
+
+def test_a_corruption_mix_corrupts_the_asked_fraction_by_every_version():
+    from pco.augment import CorruptionMix
+
+    n = 3000
+    clean, corrupted = _Tagged(n, 0), [_Tagged(n, v) for v in (1, 2, 3)]
+    for fraction in (0.2, 0.7):
+        mix = CorruptionMix(clean, corrupted, fraction, seed=4)
+        tag = _versions(mix)
+        assert abs((tag > 0).mean() - fraction) < 0.03  # the asked fraction, not 1 - it
+        for v in (1, 2, 3):  # each version takes a third of the corrupted items
+            assert abs((tag == v).mean() - fraction / 3) < 0.03, v
+        assert [int(mix[i][0][1]) for i in range(n)] == list(range(n))  # item i stays item i
+        assert np.array_equal(tag, _versions(CorruptionMix(clean, corrupted, fraction, seed=4)))
+    other = _versions(CorruptionMix(clean, corrupted, 0.7, seed=5))
+    assert (other != tag).mean() > 0.3  # another seed, other items
+    assert set(_versions(CorruptionMix(clean, corrupted[:1], 1.0))) == {1}
+    assert set(_versions(CorruptionMix(clean, [], 0.9))) == {0}
+
+
+def test_a_corruption_mix_gathers_a_batch_in_the_asked_order():
+    from pco.augment import CorruptionMix
+
+    class Gathering(_Tagged):
+        def __getitems__(self, idx):
+            return [self[i] for i in idx]
+
+    mix = CorruptionMix(_Tagged(50, 0), [Gathering(50, 1), _Tagged(50, 2)], 0.6, seed=1)
+    order = [31, 4, 17, 4, 0, 49, 22]
+    batch = mix.__getitems__(order)
+    assert len({int(x[0]) for x, _ in batch}) == 3  # all three sources in this batch
+    for (x, _), i in zip(batch, order):
+        assert torch.equal(x, mix[i][0])
+    with pytest.raises(AugmentError, match="a corrupted set of 49 items for 50 clean ones"):
+        CorruptionMix(_Tagged(50, 0), [_Tagged(49, 1)], 0.5)

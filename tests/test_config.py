@@ -109,3 +109,40 @@ def test_notebooks_are_committed_without_outputs(path):
     dirty = [i for i, c in enumerate(code) if c.get("outputs") or c.get("execution_count")]
     assert not dirty, f"{path.name}: code cells {dirty} hold outputs (strip them before committing)"
     assert "pco.setup_notebook()" in "".join(code[0]["source"]), f"{path.name}: first cell must set up"
+
+
+def test_the_training_identity_changes_with_training_settings_only():
+    from pco.config import NOT_TRAINING, training_identity
+
+    values = load_config("tiny").to_dict()
+    base = training_identity(values)
+    assert not set(NOT_TRAINING) & set(base) and {"train", "model", "encoding", "data"} <= set(base)
+    for section, key, value in (("robustness", "noise", [0.05]), ("prior", "skips", [1, 4]),
+                                ("eval", "icp_voxel_size", 0.5), ("curve", "steps", 7),
+                                ("tables", "subnetworks_alone", True)):
+        changed = {**values, section: {**values[section], key: value}}
+        assert training_identity(changed) == base, section  # a study level: no retraining
+    for section, key, value in (("train", "lr", 2e-4), ("model", "width", 0.5),
+                                ("encoding", "height", 8), ("data", "frames", 31)):
+        changed = {**values, section: {**values[section], key: value}}
+        assert training_identity(changed)[section][key] == value, section
+        assert training_identity(changed) != base, section
+    # a run saved before a setting existed reads it at its default
+    old = {**values, "train": {k: v for k, v in values["train"].items() if k != "corruption_fraction"}}
+    assert training_identity(old)["train"]["corruption_fraction"] == 0.5
+
+
+def test_a_recipe_overrides_a_model_defined_by_its_training():
+    from pco.config import MODEL_TRAINING, for_model
+
+    cfg = load_config("tiny")
+    assert for_model(cfg, "deeppco_augmented").train.corruption_aug == \
+        MODEL_TRAINING["deeppco_augmented"]["corruption_aug"]
+    assert cfg.train.corruption_aug == []  # the others train on clean scans
+    mine = load_config("tiny", {"recipes": {"deeppco_augmented": {"corruption_aug": ["fog-30"],
+                                                                  "corruption_fraction": 0.25}}})
+    aug = for_model(mine, "deeppco_augmented")
+    assert (aug.train.corruption_aug, aug.train.corruption_fraction) == (["fog-30"], 0.25)
+    assert for_model(aug, "deeppco_augmented").to_dict() == aug.to_dict()
+    with pytest.raises(ConfigError, match=r"train.corruption_aug: corruption 'smoke': unknown"):
+        load_config("tiny", {"train.corruption_aug": ["smoke-1"]})

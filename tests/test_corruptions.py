@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import zlib
+
 import numpy as np
 import pytest
 
@@ -47,18 +49,32 @@ def test_range_noise_keeps_each_rays_direction_and_has_the_asked_sigma(drive):
     np.testing.assert_array_equal(out[:, 3], scan[:, 3])  # reflectance untouched
 
 
-def test_fewer_beams_keep_whole_rings(drive):
-    scan = drive[0][0]
-    rings = ring_index(scan, SENSOR)
-    # the simulator's rays: each point's ring is the beam it was cast on
-    assert set(np.unique(rings)) <= set(range(64)) and len(np.unique(rings)) > 50
-    for kept in (32, 16):
-        out = corrupt(scan, "beams", kept, seed=0, sensor=SENSOR)
-        left = ring_index(out, SENSOR)
-        assert len(np.unique(left)) <= kept
-        for ring in np.unique(left):  # a kept ring keeps every one of its points
-            assert np.sum(left == ring) == np.sum(rings == ring)
+def _points_on_beams(sensor, per_beam=20, jitter=0.1, seed=0):
+    """``per_beam`` points on each beam at known elevations (up to ``jitter`` of its spacing
+    off), at random azimuths and ranges, and the beam (0 = top) each is on."""
+    rng = np.random.default_rng(seed)
+    elevations = beam_elevations(sensor)
+    spacing = np.abs(np.diff(elevations)).min()
+    beam = np.repeat(np.arange(len(elevations)), per_beam)
+    phi = np.radians(elevations[beam] + rng.uniform(-jitter, jitter, len(beam)) * spacing)
+    theta, r = rng.uniform(-np.pi, np.pi, len(beam)), rng.uniform(3, 60, len(beam))
+    xyz = np.c_[r * np.cos(phi) * np.cos(theta), r * np.cos(phi) * np.sin(theta), r * np.sin(phi)]
+    return np.c_[xyz, rng.uniform(0, 1, len(beam))].astype(np.float32), beam
+
+
+def test_ring_index_is_the_beam_each_point_was_cast_on():
+    points, beam = _points_on_beams(SENSOR, jitter=0.4)
+    np.testing.assert_array_equal(ring_index(points, SENSOR), beam)
     assert len(beam_elevations(SENSOR)) == 64
+
+
+def test_fewer_beams_keep_whole_rings_evenly_spread():
+    points, beam = _points_on_beams(SENSOR)
+    for kept, every in ((32, 2), (16, 4)):
+        out = corrupt(points, "beams", kept, seed=0, sensor=SENSOR)
+        # exactly the points of beams 0, every, 2 * every, ...: all of each kept ring
+        np.testing.assert_array_equal(out, points[beam % every == 0])
+    np.testing.assert_array_equal(corrupt(points, "beams", 64, seed=0, sensor=SENSOR), points)
 
 
 def test_fog_shortens_the_range_and_thins_far_returns_more(drive):
@@ -143,3 +159,63 @@ def test_parse_reads_the_names_it_writes():
         assert parse(c.name) == c
     with pytest.raises(CorruptionError, match="kind-level"):
         parse("noise")
+
+
+class _Drive:
+    """A 3-scan drive: the same scan at every frame (so only the seed can differ), poses that
+    move 1-2 m forward and turn, frames numbered from 10 as a sliced KittiOdometry has them."""
+
+    sequence, Tr, frames = "05", np.eye(4), np.array([10, 11, 12])
+
+    def __init__(self, poses=True):
+        from pco.geometry import from_6dof, integrate
+
+        rng = np.random.default_rng(5)
+        self.scan = np.c_[rng.uniform(-20, 20, (400, 3)), rng.uniform(0, 1, 400)].astype(np.float32)
+        steps = from_6dof(np.array([[1.0, 0.2, 0, 0, 0, 0.1], [2.0, -0.3, 0.1, 0, 0.02, -0.2]]))
+        self.poses = integrate(steps) if poses else None
+
+    def __len__(self):
+        return 3
+
+    def __getitem__(self, i):
+        return self.scan
+
+
+def test_scan_seed_keys_the_sequence_and_the_frame():
+    from pco.corruptions import scan_seed
+
+    assert scan_seed("05", 3) == [5, 3, 7]
+    assert scan_seed("braking", 3) == [zlib.crc32(b"braking"), 3, 7]
+    assert scan_seed("05", 3) != scan_seed("05", 4) and scan_seed("05", 3) != scan_seed("06", 3)
+
+
+def test_a_corrupted_sequence_seeds_each_scan_by_its_frame():
+    from pco.corruptions import CorruptedSequence, scan_seed
+
+    base = _Drive()
+    seq = CorruptedSequence(base, Corruption("dropout", 0.5))
+    assert len(seq) == 3 and seq.sequence == "05" and seq.poses is base.poses
+    scans = [seq[i] for i in range(3)]
+    for i, frame in enumerate((10, 11, 12)):  # the file's frame number, not the index
+        np.testing.assert_array_equal(scans[i], corrupt(base.scan, "dropout", 0.5,
+                                                        seed=scan_seed("05", frame)))
+    # the same scan at every frame: a different pattern of lost returns each frame
+    assert len({tuple(map(tuple, s[:, :3])) for s in scans}) == 3
+    np.testing.assert_array_equal(seq[1], scans[1])  # and the same one read again
+
+
+def test_a_corrupted_sequence_distorts_each_scan_by_its_motion_to_the_next():
+    from pco.corruptions import CorruptedSequence, motion_distortion
+
+    base = _Drive()
+    seq = CorruptedSequence(base, Corruption("motion", 1))
+    p = base.poses
+    for i, (a, b) in enumerate(((0, 1), (1, 2), (1, 2))):  # the last scan: the motion before
+        forward = np.linalg.inv(p[a]) @ p[b]
+        np.testing.assert_allclose(seq[i], motion_distortion(base.scan, forward), atol=1e-5)
+        backward = motion_distortion(base.scan, np.linalg.inv(forward))
+        assert np.abs(seq[i][:, :3] - backward[:, :3]).max() > 0.3
+    with pytest.raises(CorruptionError, match="sequence 05: motion distortion needs"):
+        CorruptedSequence(_Drive(poses=False), Corruption("motion", 1))
+    assert len(CorruptedSequence(_Drive(poses=False), Corruption("noise", 0.1))[0]) == 400

@@ -328,3 +328,37 @@ def test_load_flownet_weights_fails_clearly_on_bad_files(tmp_path):
         M.load_flownet_weights(model, tmp_path / "absent.pth")
     with pytest.raises(M.ModelError, match="0 FlowNetS encoders"):
         M.load_flownet_weights(M.build("resnet18", (2, 16, 64)), tmp_path / "shape.pth")
+
+
+def _layers(model):
+    """(name, output width, in the FC pose head of ``pco.models.heads``) of every layer with
+    weights: convolutions, FC layers, LSTMs."""
+    from pco.models.heads import HEADS
+
+    heads = [n for n, m in model.named_modules() if isinstance(m, tuple(HEADS.values()))]
+    out = []
+    for name, m in model.named_modules():
+        for attr in ("out_channels", "out_features", "hidden_size"):
+            if hasattr(m, attr) and isinstance(getattr(m, attr), int):
+                out.append((name, getattr(m, attr), any(name.startswith(f"{h}.") for h in heads)))
+                break
+    return out
+
+
+@pytest.mark.parametrize("name", M.names())
+def test_model_width_scales_every_layer_of_every_model_but_the_pose_outputs(name):
+    from pco.train import build_options
+
+    quarter_cfg = load_config("tiny", {"model.width": 0.25})
+    full_cfg = load_config("tiny", {"model.width": 1.0})
+    shape = M.input_shape(name, quarter_cfg.encoding, window=2)
+    assert build_options(name, quarter_cfg)["width"] == 0.25
+    full = _layers(M.build(name, shape, **build_options(name, full_cfg)))
+    quarter = _layers(M.build(name, shape, **build_options(name, quarter_cfg)))
+    assert [n[0] for n in quarter] == [n[0] for n in full] and len(full) >= 3
+    for (layer, f, in_head), (_, q, _) in zip(full, quarter):
+        # kept: a pose output (3 or 6: translation, orientation or both) and the FC layers of
+        # the two-branch head (pco.models.heads: FC 512 / 128 at every width); others / 4
+        kept = f in (3, 6) or in_head
+        assert q == (f if kept else max(1, round(f / 4))), (layer, f, q)
+    assert sum(f not in (3, 6) and not in_head for _, f, in_head in full) >= 2

@@ -1,0 +1,197 @@
+"""The report's table builders and its publishing on invented results whose every number is
+worked out by hand here: the validation table, the test drives' halves, the drives, the
+beyond section's findings, the README's results block."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pco.config import load_config
+from pco.geometry import from_6dof, integrate
+from pco.report import tables as report_tables
+
+
+def _val(t_rel, t_rmse=0.3, r_rel=0.1, t_axes=0.2):
+    return {"val": {"t_rel_m": t_rel, "t_rmse_m": t_rmse, "r_rel_deg": r_rel, "t_axes_m": t_axes}}
+
+
+def test_the_validation_table_measures_each_model_against_the_mean_motion_floor():
+    validation = {"mean_motion": [_val(0.20)],
+                  "deeppco": [_val(0.15, 0.25, 0.08), _val(0.25, 0.45, 0.12)],
+                  "two_stream": [_val(0.30)],
+                  "pointnet": [_val(0.22), _val(0.26)]}
+    df = report_tables.validation_table(validation, "DeepPCO, mean of 2 seeds")
+    assert list(df.index) == ["Mean motion (training mean)", "DeepPCO", "DeepPCO, mean of 2 seeds",
+                              "Two-stream", "PointNet, mean of 2 seeds"]
+    vs = df["t_rel vs mean motion (%)"]
+    # 100 (t_rel / 0.20 - 1): below the floor is negative
+    np.testing.assert_allclose(vs.to_numpy(dtype=float), [0.0, -25.0, 0.0, 50.0, 20.0], atol=1e-9)
+    assert df.loc["DeepPCO", "val: t RMSE Euclidean (m)"] == 0.25  # the first seed
+    assert df.loc["DeepPCO, mean of 2 seeds", "val: t RMSE Euclidean (m)"] == pytest.approx(0.35)
+    assert df.loc["DeepPCO, mean of 2 seeds", "val: r_rel (deg)"] == pytest.approx(0.10)
+    assert df.loc["PointNet, mean of 2 seeds", "val: t_rel (m)"] == pytest.approx(0.24)
+    assert df.index.name == "model"
+
+
+def _truth_and_prediction():
+    """4 pairs: forward 1, 1, 2, 2 m; DeepPCO 0.2 m long then exact, then 0.5 m short twice,
+    with lateral errors that average 0 in the first half and 0.1 m in the second."""
+    truth = np.zeros((4, 6))
+    truth[:, 0] = [1.0, 1.0, 2.0, 2.0]
+    pred = truth.copy()
+    pred[:, 0] = [1.2, 1.0, 1.5, 1.5]
+    pred[:, 1] = [0.3, -0.3, 0.1, 0.1]
+    return truth, pred
+
+
+def test_the_halves_table_reads_the_forward_bias_from_the_forward_axis(monkeypatch):
+    truth, pred = _truth_and_prediction()
+    monkeypatch.setattr("pco.experiments.relative_targets", lambda cfg, seq: truth)
+    monkeypatch.setattr(report_tables, "_coverage",
+                        lambda cfg, seq: np.array([0.5, 0.6, 0.7, 0.8, 0.9]))
+    cfg = load_config("tiny", {"data.test": ["04"]})
+    df = report_tables.halves_table(cfg, {"04": {"poses": integrate(from_6dof(pred))}})
+    assert list(df.index) == ["04: first half", "04: second half"]
+    first, second = df.loc["04: first half"], df.loc["04: second half"]
+    # first half: errors (0.2, 0.3, 0), (0, -0.3, 0): RMS over 6 = sqrt(0.22 / 6)
+    assert first["t_rel (m)"] == pytest.approx(np.sqrt(0.22 / 6))
+    assert first["forward bias (m)"] == pytest.approx(0.1)
+    assert second["t_rel (m)"] == pytest.approx(np.sqrt(0.52 / 6))
+    assert second["forward bias (m)"] == pytest.approx(-0.5)
+    assert (first["forward motion (m/frame)"], second["forward motion (m/frame)"]) == (1.0, 2.0)
+    assert first["pixels with a return (%)"] == pytest.approx(55.0)  # scans 0, 1
+    assert second["pixels with a return (%)"] == pytest.approx(80.0)  # scans 2, 3, 4
+
+
+def test_the_drives_table_gives_each_drive_its_split_motion_and_coverage(monkeypatch):
+    motion = {"00": 1.5, "04": 0.5, "10": 1.0}
+    monkeypatch.setattr("pco.experiments.relative_targets",
+                        lambda cfg, seq: np.tile([motion[seq], 0.1, 0, 0, 0, 0], (3, 1)))
+    monkeypatch.setattr(report_tables, "_coverage",
+                        lambda cfg, seq: np.array([0.4, 0.8]) * (1 + (seq == "04")) / 2)
+    df = report_tables.drives_table(load_config("tiny"))
+    assert list(df["split"]) == ["train", "test", "test"]
+    assert list(df["forward motion (m/frame)"]) == [1.5, 0.5, 1.0]
+    assert df.loc["04", "min pixels with a return (%)"] == pytest.approx(40.0)
+    assert df.loc["00", "mean pixels with a return (%)"] == pytest.approx(30.0)
+
+
+def _rows(kind, curves, sequence="04"):
+    """Robustness rows: method -> t_rel at each level (clean first)."""
+    return [{"kind": kind, "level": level, "method": method, "sequence": sequence, "t_rel_m": v,
+             "unit": "m", "fps": 1.0}
+            for method, values in curves.items() for level, v in values.items()]
+
+
+def test_the_findings_name_the_first_method_to_break_for_every_kind():
+    from pco import verdicts
+
+    rows = (_rows("dropout", {"deeppco": {0.0: 0.1, 0.3: 0.15, 0.6: 0.2},
+                              "kiss-icp": {0.0: 0.1, 0.3: 0.25, 0.6: 0.3},
+                              "deeppco augmented": {0.0: 0.1, 0.3: 0.12, 0.6: 0.15}})
+            + _rows("beams", {"deeppco": {64: 0.1, 32: 0.3, 16: 0.5},  # fewer beams: worse
+                              "kiss-icp": {64: 0.1, 32: 0.15, 16: 0.2},
+                              "deeppco augmented": {64: 0.1, 32: 0.1, 16: 0.1}}))
+    lines = verdicts.robustness(rows)
+    assert lines[0] == ("dropout, t_rel twice its clean value: on 04 KISS-ICP first: KISS-ICP at "
+                        "0.3 fraction lost (x2.50), DeepPCO at 0.6 fraction lost (x2.00), "
+                        "DeepPCO augmented never (x1.50 at most).")
+    assert lines[1] == ("beams, t_rel twice its clean value: on 04 DeepPCO first: DeepPCO at 32 "
+                        "rings (x3.00), KISS-ICP at 16 rings (x2.00), DeepPCO augmented never (x1.00 at most).")
+    assert len(lines) == 2  # no method improves: no line about ICP
+    assert verdicts.robustness_short(rows) == ("dropout: KISS-ICP at 0.3 fraction lost on 04; "
+                                               "beams: DeepPCO at 32 rings on 04.")
+
+
+def test_the_beyond_section_writes_its_tables_and_findings(tmp_path, monkeypatch):
+    from pco.report import beyond
+
+    saved = []
+    monkeypatch.setattr(beyond, "save_figure", lambda fig, path: saved.append(path.name))
+    for plot in ("plot_error_vs_skip", "plot_prior_trajectories", "plot_corruption_curves"):
+        monkeypatch.setattr(f"pco.viz.{plot}", lambda *a, **k: None)
+    prior = [{"drive": f"10, every {k}", "skip": k, "method": m, "failures": n, "t_err_pct": 1.23456}
+             for m, counts in (("kiss-icp", {1: 0, 2: 3}), ("kiss-icp + deeppco", {1: 0, 2: 0}))
+             for k, n in counts.items()]
+    robust = _rows("fog", {"deeppco": {np.inf: 0.1, 50.0: 0.3}, "kiss-icp": {np.inf: 0.1, 50.0: 0.1}})
+    trajectories = {"10, every scan": {}, "10, every 2nd scan": {}, "braking": {}}
+    cfg = load_config("tiny")
+    out = beyond.write_beyond(cfg, tmp_path, prior, trajectories, robust)
+    assert out["findings"] == [
+        "Learned prior (07): With scans dropped from drive 10, KISS-ICP from its constant-velocity "
+        "guess fails more often than with every scan from every 2nd scan on, and from DeepPCO's "
+        "guess at no skip up to every 2nd scan: the learned guess makes it fail later.",
+        "Robustness (08), fog, t_rel twice its clean value: on 04 DeepPCO first: DeepPCO at 50 m "
+        "(x3.00), KISS-ICP never (x1.00 at most)."]
+    assert (tmp_path / "tables" / "findings.md").read_text() == \
+        "".join(f"- {f}\n" for f in out["findings"])
+    table = pd.read_csv(tmp_path / "tables" / "robustness.csv")
+    assert list(table.columns) == ["kind", "level", "method", "sequence", "t_rel_m"]
+    assert pd.read_csv(tmp_path / "tables" / "prior.csv")["t_err_pct"].tolist() == [1.2346] * 4
+    assert saved == ["error_vs_skip_10.png", "prior_trajectories.png", "corruption_fog.png"]
+
+
+@pytest.fixture
+def report(tmp_path, monkeypatch):
+    """A report folder with Table I (two models, hand-made readings), its validation table,
+    a figure and a notebook; the README around an old results block."""
+    monkeypatch.setattr("pco.verdicts.summary", lambda folder: ["DeepPCO is ahead.", "It is not."])
+    out = tmp_path / "results"
+    (out / "tables").mkdir(parents=True)
+    (out / "figures").mkdir()
+    (out / "notebooks").mkdir()
+    (out / "REPORT.md").write_text("# report\n")
+    (out / "config.yaml").write_text("name: tiny\n")
+    (out / "figures" / "a.png").write_bytes(b"png")
+    (out / "notebooks" / "01.ipynb").write_text("{}")
+    (out / "best.pt").write_bytes(b"weights")  # not published
+    (out / "tables" / "table_i_validation.md").write_text("| validation |\n")
+    (out / "tables" / "table_i.md").write_text("| test |\n")
+    pd.DataFrame({"04: t_rel (m)": [0.1, 0.2], "04: t RMSE Euclidean (m)": [0.17, 0.36],
+                  "04: t mean per-axis RMSE (m)": [0.1, 0.22]},
+                 index=pd.Index(["A", "B"], name="model")).to_csv(out / "tables" / "table_i.csv")
+    readme = tmp_path / "README.md"
+    readme.write_text("# pco\n\nintro\n\n" + "\n".join(
+        ["<!-- results: written by `python -m pco reproduce --publish` -->", "old numbers",
+         "<!-- results: end -->"]) + "\n\n## After\n")
+    return out, tmp_path / "docs" / "results", readme
+
+
+def test_publish_rewrites_the_readme_block_and_twice_changes_nothing(report):
+    from pco.report.publishing import README_BLOCK, publish
+
+    out, folder, readme = report
+    (folder / "stale").mkdir(parents=True)
+    publish(out, folder, readme)
+    first = readme.read_text()
+    published = sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*"))
+    assert published == ["REPORT.md", "config.yaml", "figures", "figures/a.png", "notebooks",
+                         "notebooks/01.ipynb", "tables", "tables/table_i.csv", "tables/table_i.md",
+                         "tables/table_i_validation.md"]
+    assert first.startswith("# pco\n\nintro\n\n" + README_BLOCK[0]) and "old numbers" not in first
+    assert first.endswith(README_BLOCK[1] + "\n\n## After\n")
+    assert "- DeepPCO is ahead.\n- It is not.\n" in first
+    assert first.index("| validation |") < first.index("| test |")
+    # A: 0.17 / 0.1 and 0.1 / 0.1; B: 0.36 / 0.2 and 0.22 / 0.2
+    assert ("the Euclidean RMSE is 1.70-1.80 times the pooled RMSE, the mean per-axis RMSE "
+            "1.00-1.10 times it") in first
+    publish(out, folder, readme)
+    assert readme.read_text() == first
+    assert sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*")) == published
+
+
+def test_publish_needs_the_readmes_results_block(report):
+    from pco.report.publishing import PublishError, publish
+
+    out, folder, readme = report
+    readme.write_text("# pco\n\nno block here\n")
+    with pytest.raises(PublishError, match="README.md: no results block"):
+        publish(out, folder, readme)
+    (out / "tables" / "notebook_times.md").write_text("| 01 | 3 s |\n")
+    readme.write_text("<!-- results: written by `python -m pco reproduce --publish` -->\n"
+                      "<!-- results: end -->")
+    publish(out, folder, readme)
+    assert "Each notebook's time in this run" in readme.read_text() and \
+        "| 01 | 3 s |" in readme.read_text()

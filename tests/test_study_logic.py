@@ -1,0 +1,215 @@
+"""The two studies' own bookkeeping (notebooks 07 and 08) with KISS-ICP, the models and the
+metrics replaced by fakes whose answers are known: which result lands in which row, what is
+cached and what is computed again."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pco.config import load_config
+from pco.geometry import from_6dof, integrate
+from pco import learned_prior, robustness
+
+
+def _steps(n, forward):
+    return from_6dof(np.tile([forward, 0.0, 0.0, 0.0, 0.0, 0.0], (n, 1)))
+
+
+class _Scans:
+    """A drive's scans as the study reads them: ground truth from x = 5 m, ``step`` m a frame."""
+
+    def __init__(self, folder: Path, n: int, step: float):
+        start = np.eye(4)
+        start[0, 3] = 5.0
+        self.poses, self.Tr = start @ integrate(_steps(n - 1, step)), np.eye(4)
+        self.files = [folder / "000000.bin"]
+        self.files[0].write_bytes(b"scan")
+
+
+@pytest.fixture
+def prior_study(tmp_path, monkeypatch):
+    """``learned_prior.study`` on two hand-made drives of 5 scans (every scan, every 2nd):
+    DeepPCO steps 10 % too long, plain KISS-ICP exact, guided KISS-ICP 1 m off at the end."""
+    from pco.baselines import icp
+
+    cfg = load_config("tiny")
+    scans = {"10, every scan": _Scans(tmp_path, 5, 1.0), "10, every 2nd scan": _Scans(tmp_path, 5, 2.0)}
+
+    @dataclass(frozen=True)
+    class Drive(learned_prior.Drive):
+        def scans(self):
+            return scans[self.name]
+
+    every = [Drive(name, cfg, "10", skip) for name, skip in
+             (("10, every scan", 1), ("10, every 2nd scan", 2))]
+    calls = {"jobs": [], "models": 0}
+
+    def motions(model, drive):
+        step = {1: 1.0, 2: 2.0}[drive.skip]
+        return _steps(4, 1.1 * step), 20.0  # 20 pairs per second
+
+    def kiss_icp(jobs, progress=False):
+        calls["jobs"].append(jobs)
+        out = []
+        for job in jobs:
+            step = job["frames"].step
+            poses = integrate(_steps(4, float(step)))
+            if "guesses" in job:
+                poses[-1, 0, 3] += 1.0  # the last step 1 m too long
+                out.append((poses, {"frames_per_s": 5.0}))
+            else:
+                out.append((poses, {"frames_per_s": 10.0}))
+        return out
+
+    def trajectory(gt, est, Tr=None, lengths=None):  # "drift": where the estimate ends
+        return {"t_err_pct": float(est[-1, 0, 3]), "r_err_deg_per_100m": 0.0,
+                "t_rel_m": float(len(est)), "r_rel_deg": 0.0}
+
+    monkeypatch.setattr(learned_prior, "drives", lambda cfg, progress=False: every)
+    monkeypatch.setattr(learned_prior, "deeppco_motions", motions)
+    monkeypatch.setattr(icp, "run_kiss_icp_jobs", kiss_icp)
+    monkeypatch.setattr("pco.evaluate.evaluate_trajectory", trajectory)
+    monkeypatch.setattr("pco.runs.load_model",
+                        lambda run: calls.__setitem__("models", calls["models"] + 1) or "model")
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "best.pt").write_bytes(b"weights")
+    past = os.stat(run / "best.pt").st_mtime - 100
+    os.utime(run / "best.pt", (past, past))
+    os.utime(scans["10, every scan"].files[0], (past, past))
+    return cfg, run, calls
+
+
+def test_the_prior_study_puts_each_odometry_in_its_own_row(prior_study):
+    cfg, run, calls = prior_study
+    rows, trajectories = learned_prior.study(cfg, run)
+    got = {(r["drive"], r["method"]): r for r in rows}
+    assert [(r["drive"], r["method"]) for r in rows] == [
+        (d, m) for d in ("10, every scan", "10, every 2nd scan") for m in learned_prior.METHODS]
+    every, second = "10, every scan", "10, every 2nd scan"
+    # where each trajectory ends (x): 5 m + 4 steps; DeepPCO's 10 % long, guided's 1 m long
+    assert got[every, "deeppco"]["t_err_pct"] == pytest.approx(5 + 4.4)
+    assert got[every, "kiss-icp"]["t_err_pct"] == pytest.approx(9.0)
+    assert got[every, "kiss-icp + deeppco"]["t_err_pct"] == pytest.approx(10.0)
+    assert got[second, "kiss-icp + deeppco"]["t_err_pct"] == pytest.approx(14.0)
+    # failures: only guided KISS-ICP's last step errs more than prior.max_t_m
+    assert [got[every, m]["failures"] for m in learned_prior.METHODS] == [0, 0, 1]
+    # frames per second: the guided one pays a DeepPCO pass per frame: 1 / (1/5 + 1/20)
+    assert [got[every, m]["fps"] for m in learned_prior.METHODS] == [20.0, 10.0, 4.0]
+    assert got[every, "kiss-icp"]["m/frame"] == 1.0 and got[second, "kiss-icp"]["m/frame"] == 2.0
+    assert got[second, "deeppco"]["skip"] == 2 and got[every, "deeppco"]["frames"] == 5
+    # the jobs: plain first, then guided from DeepPCO's motions, every skip-th frame
+    (jobs,) = calls["jobs"]
+    assert ["guesses" in j for j in jobs] == [False, True, False, True]
+    assert [j["frames"] for j in jobs] == [slice(None, None, 1)] * 2 + [slice(None, None, 2)] * 2
+    np.testing.assert_allclose(jobs[3]["guesses"], _steps(4, 2.2))
+    t = trajectories[every]
+    assert list(t) == ["ground truth", *learned_prior.METHODS]
+    np.testing.assert_allclose(t["kiss-icp"], t["ground truth"], atol=1e-12)
+    assert t["kiss-icp + deeppco"][-1, 0, 3] == pytest.approx(10.0)
+
+
+def test_the_prior_study_reuses_its_results_until_the_weights_change(prior_study):
+    cfg, run, calls = prior_study
+    first = learned_prior.study(cfg, run)[0]
+    assert learned_prior.study(cfg, run)[0] == first
+    assert len(calls["jobs"]) == 1 and calls["models"] == 1  # nothing computed again
+    future = os.stat(run / "best.pt").st_mtime + 1000
+    os.utime(run / "best.pt", (future, future))  # newer weights: every drive again
+    learned_prior.study(cfg, run)
+    assert len(calls["jobs"]) == 2 and len(calls["jobs"][1]) == 4 and calls["models"] == 2
+
+
+#: the fake scores: t_rel of each method (its index + 1) plus the level's rank / 100
+RANK = {"clean": 0, "noise-0.1": 1, "noise-0.3": 2, "dropout-0.6": 3}
+
+
+@pytest.fixture
+def robustness_study(tmp_path, monkeypatch):
+    from pco import experiments
+    from pco.baselines import icp
+
+    monkeypatch.setenv("PCO_HOME", str(tmp_path))
+    cfg = load_config("tiny", {"robustness.noise": [0.1, 0.3], "robustness.dropout": [0.6],
+                               "robustness.beams": [], "robustness.fog": [],
+                               "robustness.motion": [], "robustness.sequences": ["04", "10"]})
+    calls = {"icp": [], "nets": []}
+
+    def name(c):
+        return "clean" if c is None else c.name
+
+    def kiss_icp(jobs, progress=False):
+        calls["icp"] += [(j["sequence"], name(j["corruption"]), j["frames"]) for j in jobs]
+        return [((j["sequence"], name(j["corruption"])), {"frames_per_s": 7.0}) for j in jobs]
+
+    def icp_scores(cfg, seq, poses, stats):
+        assert poses[0] == seq
+        return {"t_rel_m": 3 + RANK[poses[1]] / 100 + (seq == "10"), "fps": stats["frames_per_s"]}
+
+    def net_scores(cfg, model, seq, corruption):
+        calls["nets"].append((model, seq, name(corruption)))
+        return {"t_rel_m": {"plain": 1, "augmented": 2}[model] + RANK[name(corruption)] / 100
+                + (seq == "10")}
+
+    monkeypatch.setattr(icp, "run_kiss_icp_jobs", kiss_icp)
+    monkeypatch.setattr(robustness, "icp_metrics", icp_scores)
+    monkeypatch.setattr(robustness, "network_metrics", net_scores)
+    monkeypatch.setattr(robustness, "frame_count", lambda cfg, seq: {"04": 6, "10": 8}[seq])
+    monkeypatch.setattr(experiments, "data_mtime", lambda cfg, seqs: 1000.0)
+    monkeypatch.setattr("pco.runs.load_model", lambda run: Path(run).name)
+    runs = {}
+    for method, folder in (("deeppco", "plain"), ("deeppco augmented", "augmented")):
+        runs[method] = tmp_path / folder
+        runs[method].mkdir()
+        (runs[method] / "best.pt").write_bytes(b"weights")
+    return cfg, runs, calls
+
+
+def test_the_robustness_study_gives_every_method_its_own_score_at_every_level(robustness_study):
+    cfg, runs, calls = robustness_study
+    rows = robustness.study(cfg, runs)
+    t = {(r["kind"], r["level"], r["method"], r["sequence"]): r["t_rel_m"] for r in rows}
+    # the clean drive starts the curve of every kind studied (at that kind's clean level)
+    for kind, clean in robustness.CLEAN.items():
+        assert t[kind, clean, "kiss-icp", "04"] == 3.0
+    assert t["noise", 0.1, "deeppco", "04"] == pytest.approx(1.01)
+    assert t["noise", 0.3, "deeppco augmented", "04"] == pytest.approx(2.02)
+    assert t["dropout", 0.6, "kiss-icp", "10"] == pytest.approx(4.03)
+    assert t["noise", 0.0, "deeppco augmented", "10"] == 3.0  # 2 + drive 10's 1
+    # 2 drives x (5 clean rows + 3 corrupted) x 3 methods
+    assert len(rows) == len(t) == 2 * 8 * 3
+    first = rows[0]
+    assert (first["unit"], first["frames"], first["sequence"]) == ("m", 6, "04")
+    assert {r["frames"] for r in rows if r["sequence"] == "10"} == {8}
+    assert {r["unit"] for r in rows if r["kind"] == "dropout"} == {"fraction lost"}
+    assert [r["method"] for r in rows[:3]] == list(robustness.METHODS)
+    assert calls["icp"] == [(s, c, slice(0, n)) for s, n in (("04", 6), ("10", 8))
+                            for c in ("clean", "noise-0.1", "noise-0.3", "dropout-0.6")]
+    assert sorted(calls["nets"]) == sorted((m, s, c) for m in ("plain", "augmented")
+                                           for s in ("04", "10") for c in RANK)
+
+
+def test_a_new_level_computes_only_that_level(robustness_study, monkeypatch):
+    cfg, runs, calls = robustness_study
+    robustness.study(cfg, runs)
+    calls["icp"].clear(), calls["nets"].clear()
+    assert robustness.study(cfg, runs) and calls == {"icp": [], "nets": []}  # all reused
+    monkeypatch.setitem(RANK, "dropout-0.9", 4)
+    cfg.robustness.dropout = [0.6, 0.9]
+    rows = robustness.study(cfg, runs)
+    assert calls["icp"] == [("04", "dropout-0.9", slice(0, 6)), ("10", "dropout-0.9", slice(0, 8))]
+    assert sorted(calls["nets"]) == [("augmented", "04", "dropout-0.9"),
+                                     ("augmented", "10", "dropout-0.9"),
+                                     ("plain", "04", "dropout-0.9"), ("plain", "10", "dropout-0.9")]
+    assert sorted(r["t_rel_m"] for r in rows if r["level"] == 0.9 and r["method"] == "deeppco"
+                  ) == pytest.approx([1.04, 2.04])
+    future = os.stat(runs["deeppco"] / "best.pt").st_mtime + 1000
+    os.utime(runs["deeppco"] / "best.pt", (future, future))  # one run retrained: only its scores
+    calls["nets"].clear()
+    robustness.study(cfg, runs)
+    assert {m for m, _, _ in calls["nets"]} == {"plain"} and len(calls["nets"]) == 2 * 5
