@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.installed
 PROFILE ?= quick
 export VTK_DEFAULT_OPENGL_WINDOW ?= vtkEGLRenderWindow
 
-.PHONY: setup test reproduce dry-run curve lab book bench clean
+.PHONY: setup test reproduce dry-run curve lab book bench mutate clean
 
 setup: $(STAMP)
 
@@ -48,6 +48,17 @@ book: $(STAMP)
 
 bench: $(STAMP)
 	for b in benchmarks/bench_*.py; do $(PY) $$b || exit 1; done
+
+# mutation testing (not part of `make test`): mutmut mutates each module of MUTATE one line at a
+# time and runs the fast tests of [tool.mutmut] in pyproject.toml on each mutant; prints every
+# module's score (killed / mutants) and the surviving mutants (`.venv/bin/mutmut show NAME`)
+MUTATE ?= pco.corruptions pco.augment pco.plan pco.learned_prior pco.robustness pco.config \
+          pco.report.tables pco.report.beyond pco.report.publishing pco.tables
+mutate: $(STAMP)
+	$(PY) -m pip install --quiet -r environment/requirements-dev.txt
+	for m in $(MUTATE); do PCO_PROFILE=tiny PCO_STATIC_PLOTS=1 $(VENV)/bin/mutmut run "$$m.*" \
+	  >/dev/null || exit 1; done
+	$(VENV)/bin/mutmut results --all true | awk -v modules="$(MUTATE)" -f environment/mutation_score.awk
 
 clean:
 	rm -rf $(VENV) .pytest_cache

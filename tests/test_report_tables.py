@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import prior_rows, robustness_rows
 
 from pco.config import load_config
 from pco.geometry import from_6dof, integrate
@@ -78,20 +79,13 @@ def test_the_drives_table_gives_each_drive_its_split_motion_and_coverage(monkeyp
     assert df.loc["00", "mean pixels with a return (%)"] == pytest.approx(30.0)
 
 
-def _rows(kind, curves, sequence="04"):
-    """Robustness rows: method -> t_rel at each level (clean first)."""
-    return [{"kind": kind, "level": level, "method": method, "sequence": sequence, "t_rel_m": v,
-             "unit": "m", "fps": 1.0}
-            for method, values in curves.items() for level, v in values.items()]
-
-
 def test_the_findings_name_the_first_method_to_break_for_every_kind():
     from pco import verdicts
 
-    rows = (_rows("dropout", {"deeppco": {0.0: 0.1, 0.3: 0.15, 0.6: 0.2},
+    rows = (robustness_rows("dropout", {"deeppco": {0.0: 0.1, 0.3: 0.15, 0.6: 0.2},
                               "kiss-icp": {0.0: 0.1, 0.3: 0.25, 0.6: 0.3},
                               "deeppco augmented": {0.0: 0.1, 0.3: 0.12, 0.6: 0.15}})
-            + _rows("beams", {"deeppco": {64: 0.1, 32: 0.3, 16: 0.5},  # fewer beams: worse
+            + robustness_rows("beams", {"deeppco": {64: 0.1, 32: 0.3, 16: 0.5},  # fewer beams: worse
                               "kiss-icp": {64: 0.1, 32: 0.15, 16: 0.2},
                               "deeppco augmented": {64: 0.1, 32: 0.1, 16: 0.1}}))
     lines = verdicts.robustness(rows)
@@ -112,10 +106,9 @@ def test_the_beyond_section_writes_its_tables_and_findings(tmp_path, monkeypatch
     monkeypatch.setattr(beyond, "save_figure", lambda fig, path: saved.append(path.name))
     for plot in ("plot_error_vs_skip", "plot_prior_trajectories", "plot_corruption_curves"):
         monkeypatch.setattr(f"pco.viz.{plot}", lambda *a, **k: None)
-    prior = [{"drive": f"10, every {k}", "skip": k, "method": m, "failures": n, "t_err_pct": 1.23456}
-             for m, counts in (("kiss-icp", {1: 0, 2: 3}), ("kiss-icp + deeppco", {1: 0, 2: 0}))
-             for k, n in counts.items()]
-    robust = _rows("fog", {"deeppco": {np.inf: 0.1, 50.0: 0.3}, "kiss-icp": {np.inf: 0.1, 50.0: 0.1}})
+    prior = (prior_rows({1: 0, 2: 3}, "kiss-icp", 1.23456)
+             + prior_rows({1: 0, 2: 0}, "kiss-icp + deeppco", 1.23456))
+    robust = robustness_rows("fog", {"deeppco": {np.inf: 0.1, 50.0: 0.3}, "kiss-icp": {np.inf: 0.1, 50.0: 0.1}})
     trajectories = {"10, every scan": {}, "10, every 2nd scan": {}, "braking": {}}
     cfg = load_config("tiny")
     out = beyond.write_beyond(cfg, tmp_path, prior, trajectories, robust)

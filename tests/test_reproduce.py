@@ -108,16 +108,16 @@ def test_the_estimate_counts_only_the_trainings_not_finished_yet(plan, results, 
     after it, the same plan reuses all of them and estimates nothing."""
     import torch
 
+    from pco.config import for_model
     from pco.plan import make_plan, planned_runs, training_samples
 
     monkeypatch.setenv("PCO_HOME", str(home))  # the reproduction's own data and runs
     cfg = plan.cfg
     assert [(t.model, t.seed) for t in plan.trainings] == planned_runs(cfg)
     assert {t.status for t in plan.trainings} == {"train"}
-    for t in plan.trainings:
+    for t in plan.trainings:  # the arithmetic of the estimate: tests/test_plan.py
         assert t.samples == training_samples(cfg, t.model) and t.samples_per_s > 0
-        assert t.seconds * t.samples_per_s == pytest.approx(t.samples * t.epochs)
-    assert plan.seconds == pytest.approx(sum(t.seconds for t in plan.trainings))
+        assert t.epochs == for_model(cfg, t.model).train.epochs
     assert plan.seconds > 0
     again = make_plan(cfg, torch.device("cpu"))
     assert {t.status for t in again.trainings} == {"reuse"} and again.seconds == 0.0
@@ -310,4 +310,7 @@ def test_every_table_i_model_has_a_validation_row(results):
     df = pd.read_csv(folder / "tables" / "table_i_validation.csv", index_col=0)
     assert {"DeepPCO", "Two-stream", "ResNet18", "DeepVO", "PointNet", "PointGrid",
             "Mean motion (training mean)"} <= set(df.index)
-    assert df.loc["Mean motion (training mean)", "t_rel vs mean motion (%)"] == 0.0
+    # the column the choices are judged by, from the table's own t_rel: negative below the floor
+    floor = df.loc["Mean motion (training mean)", "val: t_rel (m)"]
+    np.testing.assert_allclose(df["t_rel vs mean motion (%)"],
+                               100 * (df["val: t_rel (m)"] / floor - 1), atol=1e-9)

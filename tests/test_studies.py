@@ -3,7 +3,10 @@ level at which a curve doubles."""
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
+from helpers import prior_rows, robustness_row
 
 from pco.geometry import from_6dof, integrate
 from pco.learned_prior import failing_skip, failures, failures_by_skip, frame_errors, ordinal
@@ -22,23 +25,17 @@ def test_one_pose_a_metre_off_is_two_failed_frames():
     assert failures(gt, turned, max_r_deg=2.0) == 1  # one step turned 3 deg too far
 
 
-def _rows(counts, method):
-    return [{"drive": f"10, every {k}", "skip": k, "method": method, "failures": n}
-            for k, n in counts.items()]
-
-
 def test_a_skip_fails_when_it_fails_more_frames_than_every_scan():
-    rows = _rows({1: 1, 2: 0, 3: 0, 5: 4}, "kiss-icp") + _rows({1: 0, 2: 0, 3: 2, 5: 9}, "guided")
+    rows = prior_rows({1: 1, 2: 0, 3: 0, 5: 4}, "kiss-icp") + prior_rows({1: 0, 2: 0, 3: 2, 5: 9}, "guided")
     assert failures_by_skip(rows, "10", "kiss-icp") == {1: 1, 2: 0, 3: 0, 5: 4}
     assert failing_skip(rows, "10", "kiss-icp") == 5  # 1 failure with every scan is the floor
     assert failing_skip(rows, "10", "guided") == 3
-    assert failing_skip(_rows({1: 0, 2: 0}, "kiss-icp"), "10", "kiss-icp") is None
+    assert failing_skip(prior_rows({1: 0, 2: 0}, "kiss-icp"), "10", "kiss-icp") is None
     assert [ordinal(k) for k in (2, 3, 5, 11, 21)] == ["2nd", "3rd", "5th", "11th", "21st"]
 
 
 def test_a_curve_breaks_where_its_mean_doubles_from_the_clean_level():
-    def row(level, method, seq, value):
-        return {"kind": "fog", "level": level, "method": method, "sequence": seq, "t_rel_m": value}
+    row = partial(robustness_row, "fog")
 
     rows = [row(np.inf, "a", "04", 0.1), row(np.inf, "a", "10", 0.3),  # clean mean 0.2
             row(60.0, "a", "04", 0.2), row(60.0, "a", "10", 0.3),      # 0.25
@@ -48,9 +45,7 @@ def test_a_curve_breaks_where_its_mean_doubles_from_the_clean_level():
 
 
 def test_per_drive_a_curve_breaks_where_that_drive_doubles():
-    def row(level, method, seq, value):
-        return {"kind": "dropout", "level": level, "method": method, "sequence": seq,
-                "t_rel_m": value}
+    row = partial(robustness_row, "dropout")
 
     # on the mean (0.2 -> 0.395) it is 1.975x: not broken; on drive 10 alone it doubles at 0.6
     rows = [row(0.0, "a", "04", 0.1), row(0.0, "a", "10", 0.3),

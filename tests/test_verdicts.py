@@ -3,7 +3,11 @@ the opposite sentence (hand-made tables in the report's CSV shape)."""
 
 from __future__ import annotations
 
+from functools import partial
+
 import pandas as pd
+import helpers
+from helpers import robustness_row
 
 from pco import verdicts
 
@@ -35,10 +39,7 @@ def test_eq5_takes_the_weaker_translation_only_where_it_is():
 
 
 def prior_rows(plain: dict, guided: dict, featureless=(2, 0.07, 10, 4.3)):
-    rows = []
-    for method, counts in (("kiss-icp", plain), ("kiss-icp + deeppco", guided)):
-        rows += [{"drive": f"10, every {k}", "skip": k, "method": method, "failures": n,
-                  "t_err_pct": 1.0} for k, n in counts.items()]
+    rows = helpers.prior_rows(plain, "kiss-icp") + helpers.prior_rows(guided, "kiss-icp + deeppco")
     a, ta, b, tb = featureless
     rows += [{"drive": "featureless", "skip": 1, "method": "kiss-icp", "failures": a,
               "t_err_pct": ta},
@@ -59,9 +60,7 @@ def test_the_learned_guess_fails_earlier_or_later_in_words():
 
 
 def test_a_corruption_that_improves_icp_is_said_so_per_drive():
-    def row(level, method, seq, value):
-        return {"kind": "noise", "level": level, "method": method, "sequence": seq,
-                "t_rel_m": value}
+    row = partial(robustness_row, "noise")
 
     rows = [row(0.0, "kiss-icp", "04", 0.18), row(0.1, "kiss-icp", "04", 0.03),
             row(0.0, "kiss-icp", "10", 0.04), row(0.1, "kiss-icp", "10", 0.09),
