@@ -254,7 +254,9 @@ def _coerce(value: Any, current: Any, where: str) -> Any:
     if isinstance(current, list):
         if not isinstance(value, (list, tuple)):
             raise ConfigError(f"{where}: expected a list, got {value!r}")
-        return [f"{v:02d}" if isinstance(v, int) and where.startswith("data") else v for v in value]
+        # sequence numbers of the data section ("<file>.data.test": [4, 10]) as KITTI names them
+        sequences = where.split(".")[-2] == "data"
+        return [f"{v:02d}" if isinstance(v, int) and sequences else v for v in value]
     if isinstance(current, str) and not isinstance(value, str):
         raise ConfigError(f"{where}: expected text, got {value!r}")
     return value

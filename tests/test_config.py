@@ -146,3 +146,123 @@ def test_a_recipe_overrides_a_model_defined_by_its_training():
     assert for_model(aug, "deeppco_augmented").to_dict() == aug.to_dict()
     with pytest.raises(ConfigError, match=r"train.corruption_aug: corruption 'smoke': unknown"):
         load_config("tiny", {"train.corruption_aug": ["smoke-1"]})
+
+
+@pytest.mark.parametrize("override,message", [
+    ({"encoding.height": 0}, "encoding.height/width must be positive"),
+    ({"encoding.width": 0}, "encoding.height/width must be positive"),
+    ({"encoding.fov_up": -24.9, "encoding.fov_down": -24.9}, "fov_up must be above"),
+    ({"encoding.max_range": 0.0}, "encoding.max_range must be positive"),
+    ({"encoding.normalization": "log"}, "encoding.normalization: inverse|linear"),
+    ({"encoding.pointnet_sampling": "grid"}, "encoding.pointnet_sampling: random|fps"),
+    ({"encoding.grid_size": [8, 8]}, "encoding.grid_size needs 3 numbers"),
+    ({"encoding.grid_extent": [-1.0, 1.0, -1.0, 1.0, 0.0]}, "encoding.grid_extent needs 6 numbers"),
+    ({"train.epochs": 0}, "train.epochs and train.batch_size must be >= 1"),
+    ({"train.batch_size": 0}, "train.epochs and train.batch_size must be >= 1"),
+    ({"train.lr": 0.0}, "train.lr must be positive"),
+    ({"train.dropout": 1.0}, r"train.dropout must be empty or in \[0, 1\)"),
+    ({"train.dropout": -0.1}, r"train.dropout must be empty or in \[0, 1\)"),
+    ({"train.dropout": "high"}, r"override.train.dropout: expected a number, got 'high'"),
+    ({"train.val_fraction": 1.0}, r"train.val_fraction must be in \[0, 1\)"),
+    ({"train.val_fraction": -0.1}, r"train.val_fraction must be in \[0, 1\)"),
+    ({"train.corruption_fraction": 0.0}, r"train.corruption_fraction must be in \(0, 1\]"),
+    ({"train.corruption_fraction": 1.5}, r"train.corruption_fraction must be in \(0, 1\]"),
+    ({"data.frames": 1}, "data.frames must be at least 2"),
+    ({"data.train": ["05"]}, "data.train must be a subset of data.sequences"),
+    ({"data.test": ["05"]}, "data.test must be a subset of data.sequences"),
+    ({"eval.segment_lengths": [5.0, 0.0]}, "eval.segment_lengths must be positive"),
+    ({"sensor.beams": 0}, "sensor.beams/azimuth_steps"),
+    ({"sensor.azimuth_steps": 7}, "sensor.beams/azimuth_steps"),
+    ({"curve.steps": 0}, "curve.steps, curve.seeds, curve.held_out and curve.pairs"),
+    ({"curve.seeds": []}, "curve.steps, curve.seeds, curve.held_out and curve.pairs"),
+    ({"curve.held_out": []}, "curve.steps, curve.seeds, curve.held_out and curve.pairs"),
+    ({"curve.pairs": []}, "curve.steps, curve.seeds, curve.held_out and curve.pairs"),
+    ({"curve.pairs": [8, 0]}, "curve.steps, curve.seeds, curve.held_out and curve.pairs"),
+    ({"curve.held_out": ["04"]}, "curve.held_out and curve.train must not hold a test drive"),
+    ({"curve.train": ["10"]}, "curve.held_out and curve.train must not hold a test drive"),
+    ({"train.flownet_weights": "/no/such/flownets.pth"}, "train.flownet_weights: no such file"),
+    ({"train.amp": 1}, r"override.train.amp: expected true/false, got 1"),
+    ({"train.epochs": True}, r"override.train.epochs: expected a number, got True"),
+    ({"train.betas": 0.9}, r"override.train.betas: expected a list, got 0.9"),
+    ({"data.frames": "30"}, r"override.data.frames: expected a number, got '30'"),
+    ({"encoding.normalization": 1}, r"override.encoding.normalization: expected text, got 1"),
+    ({"train.dropout": [0.1]}, r"override.train.dropout: expected a number, got \[0.1\]"),
+    ({"encoding": 3}, r"override.encoding: expected a mapping, got 3"),
+    ({"recipes": ["two_stream"]}, r"override.recipes: expected a mapping"),
+    ({"recipes": {"two_stream": 3}}, r"override.recipes.two_stream: expected a mapping of train"),
+])
+def test_every_bad_setting_is_named(override, message):
+    with pytest.raises(ConfigError, match=message):
+        load_config("tiny", override)
+
+
+@pytest.mark.parametrize("override", [
+    {"encoding.height": 1, "encoding.width": 1}, {"encoding.fov_up": -24.8, "encoding.fov_down": -24.9},
+    {"encoding.max_range": 0.5}, {"encoding.normalization": "linear"},
+    {"encoding.pointnet_sampling": "fps"}, {"train.epochs": 1, "train.batch_size": 1},
+    {"train.lr": 1e-9}, {"train.dropout": 0.0}, {"train.dropout": 0.99}, {"train.dropout": None},
+    {"train.val_fraction": 0.0}, {"train.corruption_fraction": 1.0}, {"data.frames": 2},
+    {"sensor.beams": 1, "sensor.azimuth_steps": 8}, {"curve.steps": 1, "curve.pairs": [1]},
+    {"data.test": ["04"], "curve.held_out": ["10"]}, {"eval.segment_lengths": [0.5]}])
+def test_the_edge_of_every_range_is_allowed(override):
+    cfg = load_config("tiny", override)
+    for key, value in override.items():
+        section, name = key.split(".")
+        assert getattr(getattr(cfg, section), name) == value
+
+
+def test_pretrained_weights_need_the_exact_network(tmp_path, monkeypatch):
+    weights = tmp_path / "flownets.pth"
+    weights.write_bytes(b"w")
+    with pytest.raises(ConfigError, match=r"profile 'tiny': train.flownet_weights: pretrained "
+                       r"FlowNetS fits only the exact network \(model.width 1\), this profile "
+                       r"has model.width 0.25"):
+        load_config("tiny", {"train.flownet_weights": str(weights)})
+    monkeypatch.setenv("PCO_FLOWNET_WEIGHTS", str(weights))
+    cfg = load_config("tiny", {"model.width": 1.0})
+    assert cfg.train.flownet_weights == str(weights)
+
+
+def test_a_profile_file_names_itself_and_reads_sequence_numbers(tmp_path):
+    mine = tmp_path / "mine.yml"
+    mine.write_text("data:\n  sequences: [0, 4, 10]\n  test: [4, 10]\n  train: [0]\n"
+                    "curve:\n  held_out: ['01']\n  train: ['00']\n  pairs: [8]\n  seeds: [0]\n")
+    cfg = load_config(str(mine))
+    assert cfg.name == "mine" and cfg.data.sequences == ["00", "04", "10"]
+    assert cfg.data.test == ["04", "10"] and cfg.train.seeds == [0, 1, 2, 3, 4]  # no "0"-padding
+    mine.write_text("name: other\n" + mine.read_text())
+    assert load_config(str(mine)).name == "other"
+    mine.write_text("- a list\n")
+    with pytest.raises(ConfigError, match=r"mine.yml: expected a mapping at the top level"):
+        load_config(str(mine))
+    mine.write_text("")
+    assert load_config(str(mine)).name == "mine"  # an empty profile: the paper's defaults
+
+
+def test_where_data_runs_and_caches_go(tmp_path, monkeypatch):
+    from pco.config import PROJECT_ROOT, relative_path, work_root
+
+    monkeypatch.delenv("PCO_HOME", raising=False)
+    monkeypatch.delenv("PCO_KITTI_ROOT", raising=False)
+    assert work_root() == PROJECT_ROOT
+    monkeypatch.setenv("PCO_HOME", str(tmp_path))
+    cfg = load_config("tiny")
+    assert cfg.data_root == tmp_path / "data" / "synthetic-tiny" and not cfg.uses_real_kitti
+    assert (cfg.cache_dir, cfg.runs_dir, cfg.results_dir) == (
+        tmp_path / "cache", tmp_path / "runs", tmp_path / "results")
+    assert load_config("tiny", {"data.synthetic_root": "/elsewhere"}).data_root == \
+        Path("/elsewhere")
+    assert relative_path(tmp_path / "data" / "x.bin") == "data/x.bin"
+    assert relative_path(PROJECT_ROOT / "README.md") == "README.md"
+    assert relative_path("/somewhere/else") == "/somewhere/else"
+    assert cfg.to_dict()["data"]["frames"] == 30
+
+
+def test_parse_sequences_skips_empty_parts_and_names_bad_ones():
+    assert parse_sequences(" 3, ,07-08 ") == ["03", "07", "08"]
+    with pytest.raises(ConfigError, match=r"sequences: 'x1' is not a sequence number"):
+        parse_sequences("00,x1")
+    with pytest.raises(ConfigError, match=r"bad range '0a-03'"):
+        parse_sequences("0a-03")
+    assert parse_sequences("03-03") == ["03"]
+    assert load_config("tiny", {"data.test": [4]}).data.test == ["04"]  # an override's numbers too
