@@ -77,3 +77,94 @@ def test_the_disk_check_counts_the_headroom_of_a_running_training():
     plan.headroom = GB + 1
     with pytest.raises(PlanError, match=r"writes about 7.0 GB \(runs 6.0 GB\), 7.0 GB is free"):
         plan.check_disk()
+
+
+def test_sizes_read_in_the_largest_unit_that_fits():
+    from pco.plan import _size
+
+    assert [_size(n) for n in (0, 1023, 1024, 1536 * 2**10, 2**30 - 1, 3 * GB)] == \
+        ["0 B", "1023 B", "1.0 kB", "1.5 MB", "1024.0 MB", "3.0 GB"]
+
+
+def test_the_plan_trains_deeppco_per_seed_and_every_other_model_once():
+    from pco.plan import planned_runs
+
+    runs = planned_runs(load_config("tiny", {"train.seed": 3, "train.seeds": [0, 3]}))
+    assert runs == [("deeppco", 3), ("deeppco", 0), ("two_stream", 3), ("resnet18", 3),
+                    ("deepvo", 3), ("pointnet", 3), ("pointgrid", 3),
+                    ("deeppco_single_branch", 0), ("deeppco_single_branch", 3),
+                    ("deeppco_augmented", 3)]
+    alone = planned_runs(load_config("tiny", {"tables.subnetworks_alone": True}))
+    assert [r for r in alone if "subnet" in r[0]] == [
+        ("translation_subnet", 0), ("translation_subnet", 1), ("flownet_subnet", 0),
+        ("flownet_subnet", 1)]
+
+
+def test_the_disk_estimate_of_tiny_from_nothing(tmp_path, monkeypatch):
+    """Every size by hand: 64 x 1024 rays, 92 % returning, 16 bytes a point; 16x256 uint8
+    panoramas, 512 x 3 float32 PointNet inputs, 7 x 16 x 16 x 4 float16 grids; 128 bytes of
+    pose per cached scan; 30 scans a drive."""
+    from pco.plan import RESULTS_BYTES, disk_estimate, scans_to_simulate
+
+    monkeypatch.setenv("PCO_HOME", str(tmp_path))
+    cfg = load_config("tiny")
+    frames = {"00": 30, "04": 30, "10": 30}
+    assert scans_to_simulate(cfg, frames) == 90  # nothing simulated yet
+    trainings = [Training("deeppco", 0, 2, 10, "train", parameters=1000),
+                 Training("deeppco_augmented", 0, 2, 10, "train", parameters=3000),
+                 Training("two_stream", 0, 2, 10, "reuse", parameters=5000)]
+    disk, headroom = disk_estimate(cfg, frames, trainings)
+    scan = 64 * 1024 * 0.92 * 16
+    assert disk["data"] == int((90 + 3 * 30) * scan)  # the drives and the 3 scenario drives
+    panorama, pointnet, grid = 30 * (4096 + 128), 30 * (6144 + 128), 30 * (7168 * 2 + 128)
+    assert disk["caches"] == (3 * panorama                     # the scenario drives
+                              + 3 * (panorama + pointnet + grid)  # every drive, every encoding
+                              + 5 * panorama                    # 00 under 5 corruptions (08's model)
+                              + 7 * panorama)                   # 10 at 7 levels (08's study)
+    assert disk["runs"] == 2 * 4 * (1000 + 3000) and headroom == 2 * 4 * 3000  # not the reused
+    assert disk["results"] == RESULTS_BYTES
+    # the study on the augmented model's drive: the 4 levels it shares are one cache each
+    shared = load_config("tiny", {"robustness.sequences": ["00"]})
+    assert disk_estimate(shared, frames, trainings)[0]["caches"] == disk["caches"] - 4 * panorama
+
+
+def test_a_plan_times_each_model_once_and_reuses_or_resumes_what_exists(tmp_path, monkeypatch):
+    from pco import experiments
+    from pco import plan as plan_module
+
+    cfg = load_config("tiny")
+    timed = []
+    monkeypatch.setattr(plan_module, "frame_counts", lambda cfg: {"00": 30, "04": 30, "10": 30})
+    monkeypatch.setattr(plan_module, "scans_to_simulate", lambda cfg, frames: 0)
+    monkeypatch.setattr(plan_module, "time_model",
+                        lambda cfg, model, device: timed.append(model) or (4.0, "bfloat16", 250))
+    monkeypatch.setattr(plan_module, "training_samples",
+                        lambda cfg, model, frames: 100 if model == "deeppco" else 40)
+    monkeypatch.setattr(plan_module, "free_space", lambda path: (7 * GB, tmp_path))
+    done = {("deeppco", 0): (tmp_path, True), ("deeppco", 1): (tmp_path, False)}
+    monkeypatch.setattr(experiments, "run_status",
+                        lambda cfg, model, seed: done.get((model, seed), (None, False)))
+    plan = plan_module.make_plan(cfg, "cpu", "CPU (2 cores)")
+    status = {(t.model, t.seed): t.status for t in plan.trainings}
+    assert status[("deeppco", 0)] == "reuse" and status[("deeppco", 1)] == "resume"
+    assert {s for k, s in status.items() if k[0] != "deeppco"} == {"train"}
+    assert timed == list(dict.fromkeys(m for m, _ in plan_module.planned_runs(cfg)))
+    first = plan.trainings[0]
+    assert (first.samples, first.epochs, first.precision, first.samples_per_s,
+            first.parameters) == (100, 2, "bfloat16", 4.0, 250)
+    assert plan.trainings[1].seconds == 100 * 2 / 4.0
+    assert (plan.device, plan.free, plan.where, plan.scans_to_simulate) == (
+        "CPU (2 cores)", 7 * GB, tmp_path, 0)
+    assert plan.trainings[0].flownet == FROM_SCRATCH and \
+        {t.flownet for t in plan.trainings if t.model == "pointnet"} == {None}
+    fresh = plan_module.make_plan(cfg, "cpu", fresh=True)
+    assert {t.status for t in fresh.trainings} == {"train"} and fresh.device == "cpu"
+    monkeypatch.setattr(plan_module, "scans_to_simulate", lambda cfg, frames: 5)
+    assert {t.status for t in plan_module.make_plan(cfg, "cpu").trainings} == {"train"}
+
+
+def test_free_space_is_read_where_the_folder_will_be(tmp_path):
+    from pco.plan import free_space
+
+    free, where = free_space(tmp_path / "not" / "yet")
+    assert where == tmp_path and free > 0
