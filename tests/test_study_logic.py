@@ -213,3 +213,104 @@ def test_a_new_level_computes_only_that_level(robustness_study, monkeypatch):
     calls["nets"].clear()
     robustness.study(cfg, runs)
     assert {m for m, _, _ in calls["nets"]} == {"plain"} and len(calls["nets"]) == 2 * 5
+
+
+def test_the_prior_drives_are_the_skip_sweep_then_the_scenarios(tmp_path, monkeypatch):
+    monkeypatch.setenv("PCO_HOME", str(tmp_path))
+    simulated = []
+    monkeypatch.setattr("pco.data.synthetic.simulate",
+                        lambda root, seqs, **kw: simulated.append((root, seqs, kw)))
+    cfg = load_config("tiny", {"prior.skips": [1, 2, 3], "prior.scenarios": ["braking", "turns"]})
+    every = learned_prior.drives(cfg)
+    assert [(d.name, d.sequence, d.skip) for d in every] == [
+        ("10, every scan", "10", 1), ("10, every 2nd scan", "10", 2), ("10, every 3rd scan", "10", 3),
+        ("braking", "10", 1), ("turns", "10", 1)]
+    assert every[0].cfg is cfg and every[3].cfg.data_root == tmp_path / "data" / "braking-tiny"
+    assert every[4].cfg.data.kitti_root is None and cfg.data_root == tmp_path / "data" / "synthetic-tiny"
+    root, seqs, kw = simulated[1]
+    assert (root, seqs) == (tmp_path / "data" / "turns-tiny", ["10"])
+    assert (kw["frames"], kw["scenario"], kw["seed"], kw["sensor"]) == (30, "turns", 0, cfg.sensor)
+    assert every[1].key == "synthetic-tiny-10-skip2" and every[4].key == "turns-tiny-10-skip1"
+    jobs = learned_prior.icp_jobs(cfg, every[2], "motions")
+    assert jobs == [{"root": str(cfg.data_root), "sequence": "10", "frames": slice(None, None, 3),
+                     "voxel_size": cfg.eval.icp_voxel_size, "max_range": cfg.eval.icp_max_range},
+                    {"root": str(cfg.data_root), "sequence": "10", "frames": slice(None, None, 3),
+                     "voxel_size": cfg.eval.icp_voxel_size, "max_range": cfg.eval.icp_max_range,
+                     "guesses": "motions"}]
+    assert [learned_prior.ordinal(k) for k in (1, 12, 13, 22, 23, 101, 111, 112)] == [
+        "1st", "12th", "13th", "22nd", "23rd", "101st", "111th", "112th"]
+
+
+def test_the_robustness_levels_frames_and_jobs(tmp_path, monkeypatch):
+    from pco.corruptions import Corruption
+
+    class Drive:
+        def __init__(self, root, sequence, frames=None):
+            self.n = {"04": 40, "10": 12}[sequence]
+
+        def __len__(self):
+            return self.n
+
+    monkeypatch.setattr(robustness, "KittiOdometry", Drive)
+    cfg = load_config("tiny", {"robustness.icp_frames": 20})
+    assert robustness.levels(cfg) == [
+        Corruption("noise", 0.1), Corruption("noise", 0.3), Corruption("dropout", 0.6),
+        Corruption("dropout", 0.9), Corruption("beams", 16), Corruption("fog", 30.0),
+        Corruption("motion", 1)]
+    # the first icp_frames of each drive, or all of a shorter one; 0: all
+    assert (robustness.frame_count(cfg, "04"), robustness.frame_count(cfg, "10")) == (20, 12)
+    cfg.robustness.icp_frames = 0
+    assert robustness.frame_count(cfg, "04") == 40
+    job = robustness.icp_job(cfg, "04", Corruption("fog", 30.0))
+    assert job == {"root": str(cfg.data_root), "sequence": "04", "frames": slice(0, 40),
+                   "corruption": Corruption("fog", 30.0), "sensor": cfg.sensor,
+                   "voxel_size": cfg.eval.icp_voxel_size, "max_range": cfg.eval.icp_max_range}
+
+
+def test_deeppco_is_scored_on_the_frames_kiss_icp_scores(monkeypatch):
+    from pco.corruptions import Corruption
+
+    class Drive:
+        def __init__(self, root, sequence, frames=None):
+            self.poses, self.Tr = np.arange(40), "Tr"
+
+        def __len__(self):
+            return 40
+
+    seen = {}
+
+    def predict(model, cfg, name, sequence, corruption=None):
+        seen["predict"] = (model, name, sequence, corruption)
+        return np.arange(39)
+
+    def evaluate(poses, pred, Tr=None, lengths=None):
+        seen["evaluate"] = (poses, pred, Tr, lengths)
+        return {"t_rel_m": 1, "r_rel_deg": 2, "t_err_pct": 3, "r_err_deg_per_100m": 4, "other": 5}
+
+    monkeypatch.setattr(robustness, "KittiOdometry", Drive)
+    monkeypatch.setattr("pco.experiments.predict_sequence", predict)
+    monkeypatch.setattr("pco.evaluate.evaluate_predictions", evaluate)
+    cfg = load_config("tiny", {"robustness.icp_frames": 10})
+    c = Corruption("noise", 0.1)
+    assert robustness.network_metrics(cfg, "model", "04", c) == {
+        "t_rel_m": 1.0, "r_rel_deg": 2.0, "t_err_pct": 3.0, "r_err_deg_per_100m": 4.0}
+    assert seen["predict"] == ("model", "deeppco", "04", c)
+    poses, pred, Tr, lengths = seen["evaluate"]
+    assert list(poses) == list(range(10)) and list(pred) == list(range(9))  # 10 scans, 9 pairs
+    assert (Tr, lengths) == ("Tr", cfg.eval.segment_lengths)
+
+
+def test_growth_is_each_level_over_the_clean_one_mean_or_per_drive():
+    from helpers import robustness_rows
+
+    rows = (robustness_rows("beams", {"a": {64: 0.1, 32: 0.2, 16: 0.4}}, "04")
+            + robustness_rows("beams", {"a": {64: 0.3, 32: 0.3, 16: 0.5}}, "10"))
+    assert robustness.ordered_levels(rows, "beams") == [64, 32, 16]  # fewer beams: stronger
+    assert robustness.growth(rows, "beams", "a", "04") == pytest.approx({64: 1.0, 32: 2.0, 16: 4.0})
+    # the mean over the drives: 0.2, 0.25, 0.45
+    assert robustness.growth(rows, "beams", "a") == pytest.approx({64: 1.0, 32: 1.25, 16: 2.25})
+    assert robustness.breaking_level(rows, "beams") == {"a": 16}
+    assert robustness.breaking_level(rows, "beams", factor=1.2) == {"a": 32}
+    assert robustness.breaking_level(rows, "beams", sequence="04", factor=2.0) == {"a": 32}
+    noise = robustness_rows("noise", {"a": {0.0: 0.1, 0.3: 0.3, 0.1: 0.15}})
+    assert robustness.ordered_levels(noise, "noise") == [0.0, 0.1, 0.3]
