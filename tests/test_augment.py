@@ -152,3 +152,20 @@ def test_a_corruption_mix_gathers_a_batch_in_the_asked_order():
         assert torch.equal(x, mix[i][0])
     with pytest.raises(AugmentError, match="a corrupted set of 49 items for 50 clean ones"):
         CorruptionMix(_Tagged(50, 0), [_Tagged(49, 1)], 0.5)
+
+
+def test_mirrored_dataset_takes_negative_indices_and_names_bad_encodings():
+    base = _Pairs()
+    ds = Mirrored(base, "pointnet")
+    assert torch.equal(ds[-1][1], base.y[4] * torch.tensor([1.0, -1, 1, -1, 1, -1]))
+    assert torch.equal(ds[-10][0], base.x[0]) and torch.equal(ds[4][0], base.x[4])
+    x, _ = ds[5]
+    assert torch.equal(x[..., 1], -base.x[0][..., 1]) and torch.equal(x[..., 0], base.x[0][..., 0])
+    with pytest.raises(IndexError, match=r"Mirrored index -11 out of range \(10 items\)"):
+        ds[-11]
+    plain = ds.__getitems__([0, 3])  # nothing to mirror
+    assert torch.equal(plain[1][0], base.x[3]) and torch.equal(plain[1][1], base.y[3])
+    with pytest.raises(AugmentError, match=r"mirror augmentation: unknown encoding 'voxels'"):
+        mirror_input(base.x[:1], "voxels")
+    with pytest.raises(AugmentError, match=r"got \[\]; set train.mirror_aug: false"):
+        Mirrored(base, "pointgrid")

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from pco.config import SensorConfig
-from pco.corruptions import Corruption, CorruptionError, corrupt, ring_index
+from pco.corruptions import Corruption, CorruptionError, corrupt, parse, ring_index
 from pco.data.lidar import Lidar, beam_elevations, procedural_drive
 from pco.data.synthetic import DRIVES
 from pco.data.scene import build_world
@@ -219,3 +219,46 @@ def test_a_corrupted_sequence_distorts_each_scan_by_its_motion_to_the_next():
     with pytest.raises(CorruptionError, match="sequence 05: motion distortion needs"):
         CorruptedSequence(_Drive(poses=False), Corruption("motion", 1))
     assert len(CorruptedSequence(_Drive(poses=False), Corruption("noise", 0.1))[0]) == 400
+
+
+@pytest.mark.parametrize("kind,level", [("noise", 0.0), ("dropout", 0.0), ("dropout", 0.99),
+                                        ("beams", 1), ("fog", 1e-3), ("fog", np.inf),
+                                        ("motion", 0), ("motion", 1)])
+def test_the_edge_of_every_levels_range_is_allowed(kind, level):
+    assert Corruption(kind, level).level == level
+
+
+def test_a_level_out_of_range_names_its_unit_and_the_studys_levels():
+    with pytest.raises(CorruptionError, match=r"^corruption beams: level 0 out of range \(rings; "
+                       r"the study uses \(64, 32, 16\)\)$"):
+        Corruption("beams", 0)
+    with pytest.raises(CorruptionError, match=r"corruption motion: level 0.5 out of range \(on;"):
+        Corruption("motion", 0.5)
+    with pytest.raises(CorruptionError, match=r"^corruption 'smoke': unknown \(known: noise, "
+                       r"dropout, beams, fog, motion\)$"):
+        parse("smoke-1")
+    with pytest.raises(CorruptionError, match=r"^corruption 'noise-x': expected kind-level, e.g. "
+                       r"noise-0.1 \(kinds: noise, dropout, beams, fog, motion\)$"):
+        parse("noise-x")
+    assert [Corruption(*c).name for c in (("noise", 0.1), ("fog", np.inf), ("beams", 16))] == \
+        ["noise-0.1", "fog-inf", "beams-16"]
+    with pytest.raises(CorruptionError, match=r"^scan: expected \(N, 3\+\) points, got shape \(5, 2\)$"):
+        corrupt(np.zeros((5, 2)), "noise", 0.1, seed=0)
+
+
+def test_range_noise_keeps_every_range_positive():
+    scan = np.array([[0.01, 0, 0, 0.5], [0, 0.02, 0, 0.5], [30.0, 0, 0, 0.5]] * 100, np.float32)
+    out = corrupt(scan, "noise", 1.0, seed=3)
+    r = np.linalg.norm(out[:, :3], axis=1)
+    assert r.min() == pytest.approx(1e-3, rel=1e-3) and (r > 1e-3 + 1e-6).any()
+    np.testing.assert_array_equal(corrupt(scan, "noise", 0.0, seed=3), scan)
+    np.testing.assert_array_equal(corrupt(scan, "fog", np.inf, seed=3), scan)
+
+
+def test_fog_drops_every_return_beyond_its_range():
+    scan = np.array([[10.0, 0, 0, 0], [0, 19.9, 0, 0], [0, 0, 20.1, 0], [25, 0, 0, 0]], np.float32)
+    kept = [len(corrupt(scan, "fog", 20.0, seed=[s, 1])) for s in range(2000)]
+    out = np.concatenate([corrupt(scan, "fog", 20.0, seed=[s, 1]) for s in range(300)])
+    assert np.linalg.norm(out[:, :3], axis=1).max() < 20.0
+    # survival exp(-10/20) = 0.61 and exp(-19.9/20) = 0.37: 0.98 returns of 4 a scan
+    assert np.mean(kept) == pytest.approx(np.exp(-0.5) + np.exp(-19.9 / 20), abs=0.05)

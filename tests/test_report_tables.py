@@ -188,3 +188,37 @@ def test_publish_needs_the_readmes_results_block(report):
     publish(out, folder, readme)
     assert "Each notebook's time in this run" in readme.read_text() and \
         "| 01 | 3 s |" in readme.read_text()
+
+
+def test_table_iii_pairs_table_iis_translation_with_its_orientation_seed_by_seed():
+    def run(t, r):
+        return {"04": {"t_rel_m": t, "r_rel_deg": r}}
+
+    table2 = {"translation_subnet": [run(0.2, 9.0), run(0.4, 9.0)],   # its r_rel is not used
+              "flownet_subnet": [run(9.0, 0.1), run(9.0, 0.3)],       # nor its t_rel
+              "deeppco_single_branch": [run(0.5, 0.5), run(0.7, 0.9), run(0.9, 1.0)]}
+    df = report_tables.table_iii(table2)
+    single, two = "Single branch FC, mean of 3 seeds", "Two branches FC (Table II's runs), mean of 2 seeds"
+    assert list(df.index) == [single, two]
+    assert df.loc[two, "04: t_rel (m)"] == pytest.approx(0.3)
+    assert df.loc[two, "04: r_rel (deg)"] == pytest.approx(0.2)
+    assert df.loc[single, "04: t_rel (m)"] == pytest.approx(0.7)
+    assert df.loc[single, "04: r_rel (deg)"] == pytest.approx(0.8)
+
+
+def test_the_readings_line_needs_the_per_axis_column(tmp_path):
+    from pco.report.publishing import readings_line
+
+    csv = tmp_path / "table_i.csv"
+    pd.DataFrame({"04: t_rel (m)": [0.1], "04: t RMSE Euclidean (m)": [0.17]},
+                 index=pd.Index(["A"], name="model")).to_csv(csv)
+    assert readings_line(csv) == []
+    pd.DataFrame({"04: r_rel (deg)": [0.1]}, index=pd.Index(["A"], name="model")).to_csv(csv)
+    assert readings_line(csv) == []
+    pd.DataFrame({"04: t_rel (m)": [0.1], "04: t RMSE Euclidean (m)": [0.17],
+                  "04: t mean per-axis RMSE (m)": [0.1], "10: t_rel (m)": [0.2],
+                  "10: t RMSE Euclidean (m)": [0.3], "10: t mean per-axis RMSE (m)": [0.26]},
+                 index=pd.Index(["A"], name="model")).to_csv(csv)
+    assert readings_line(csv) == [
+        "Readings of t_rel in this table: the Euclidean RMSE is 1.50-1.70 times the pooled RMSE, "
+        "the mean per-axis RMSE 1.00-1.30 times it (README, \"Which t_rel\").", ""]
