@@ -222,3 +222,59 @@ def test_the_readings_line_needs_the_per_axis_column(tmp_path):
     assert readings_line(csv) == [
         "Readings of t_rel in this table: the Euclidean RMSE is 1.50-1.70 times the pooled RMSE, "
         "the mean per-axis RMSE 1.00-1.30 times it (README, \"Which t_rel\").", ""]
+
+
+def _metrics(t, spread=1.0):
+    return {"t_rel_m": t, "t_rmse_m": 2 * t, "t_axes_m": 1.5 * t, "r_rel_deg": t / 10,
+            "t_spread_ratio": spread, "t_err_pct": 10 * t, "r_err_deg_per_100m": t,
+            "r_err_deg_per_m": t / 100, "n_segments": 4}
+
+
+def test_write_tables_puts_each_run_in_its_row(tmp_path, monkeypatch):
+    monkeypatch.setattr(report_tables, "halves_table", lambda cfg, result: pd.DataFrame(
+        {"t_rel (m)": {"04: first half": result["04"]["t_rel_m"]}}))
+    monkeypatch.setattr(report_tables, "drives_table", lambda cfg: pd.DataFrame({"x": {"00": 1}}))
+    cfg = load_config("tiny", {"data.test": ["04"]})
+    runs = {m: {"04": _metrics(t)} for m, t in (("two_stream", 0.3), ("resnet18", 0.31),
+                                                ("deepvo", 0.32), ("pointnet", 0.33),
+                                                ("pointgrid", 0.34))}
+    results = {**runs, "deeppco": {"04": _metrics(0.2, spread=0.05)}}  # collapsed on 04
+    table2 = {"deeppco": [results["deeppco"], {"04": _metrics(0.4)}],
+              "translation_subnet": [{"04": _metrics(0.5)}, {"04": _metrics(0.7)}],
+              "flownet_subnet": [{"04": _metrics(0.6)}, {"04": _metrics(0.8)}],
+              "deeppco_single_branch": [{"04": _metrics(0.9)}, {"04": _metrics(1.1)}]}
+    tables = report_tables.write_tables(cfg, tmp_path, results, table2, {"04": _metrics(0.25)},
+                                        {"04": _metrics(0.28, spread=0.0)},
+                                        {"mean_motion": [_val(0.2)], "deeppco": [_val(0.1)]})
+    t1 = tables["table_i"]
+    assert list(t1.index) == ["Two-stream", "ResNet18", "DeepVO", "PointNet", "PointGrid",
+                              "DeepPCO", "DeepPCO, mean of 2 seeds", "Mean motion (training mean)"]
+    assert t1.loc["DeepPCO", "04: t_rel (m)"] == 0.2  # the first seed, as Table II's runs
+    assert t1.loc["DeepPCO, mean of 2 seeds", "04: t_rel (m)"] == pytest.approx(0.3)
+    assert t1.loc["DeepPCO, mean of 2 seeds", "04: t RMSE Euclidean (m)"] == pytest.approx(0.6)
+    assert t1.loc["PointGrid", "04: t mean per-axis RMSE (m)"] == pytest.approx(0.51)
+    flags = t1["collapsed (t spread < 10 % of the true)"]
+    assert (flags["DeepPCO"], flags["Two-stream"], flags["Mean motion (training mean)"]) == (
+        "collapsed on 04", "no", "-")
+    kitti = tables["kitti_metric"]
+    assert list(kitti.index) == ["DeepPCO", "DeepPCO, mean of 2 seeds", "KISS-ICP",
+                                 "Mean motion (training mean)"]
+    assert kitti.loc["KISS-ICP", "04: t_err (%)"] == pytest.approx(2.5)
+    assert kitti.loc["DeepPCO, mean of 2 seeds", "04: segments (count)"] == 4
+    t2 = tables["table_ii"]
+    assert t2.loc["Translation sub-network only", "04: t_rel (m)"] == pytest.approx(0.6)
+    assert t2.loc["FlowNet orientation sub-network only", "04: r_rel (deg)"] == pytest.approx(0.07)
+    runs_t = tables["table_ii_runs_translation_subnet"]
+    assert list(runs_t.index) == ["seed 0", "seed 1"] and runs_t.loc["seed 1", "04: t_rel (m)"] == 0.7
+    assert tables["table_iii"].loc["Single branch FC, mean of 2 seeds", "04: t_rel (m)"] == \
+        pytest.approx(1.0)
+    assert tables["table_i_validation"].loc["DeepPCO", "t_rel vs mean motion (%)"] == \
+        pytest.approx(-50.0)
+    assert tables["test_drive_halves"].iloc[0, 0] == 0.2
+    written = sorted(p.name for p in (tmp_path / "tables").iterdir())
+    assert written == sorted(f"{name}.{ext}" for name in tables for ext in ("md", "csv"))
+    assert pd.read_csv(tmp_path / "tables" / "table_i.csv", index_col=0).loc[
+        "ResNet18", "04: t_rel (m)"] == 0.31
+    no_validation = report_tables.write_tables(cfg, tmp_path / "b", results, table2,
+                                               {"04": _metrics(0.25)}, {"04": _metrics(0.28)})
+    assert "table_i_validation" not in no_validation
