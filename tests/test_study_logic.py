@@ -314,3 +314,19 @@ def test_growth_is_each_level_over_the_clean_one_mean_or_per_drive():
     assert robustness.breaking_level(rows, "beams", sequence="04", factor=2.0) == {"a": 32}
     noise = robustness_rows("noise", {"a": {0.0: 0.1, 0.3: 0.3, 0.1: 0.15}})
     assert robustness.ordered_levels(noise, "noise") == [0.0, 0.1, 0.3]
+
+
+def test_deeppcos_motions_are_its_predictions_as_poses_at_its_rate(monkeypatch):
+    built, asked = [], []
+    pred = np.array([[1.0, 0, 0, 0, 0, 0.1]] * 6)
+    monkeypatch.setattr("pco.dataset.build_cache", lambda cfg, enc, seqs: built.append((enc, seqs)))
+    monkeypatch.setattr("pco.experiments.predict_sequence",
+                        lambda model, cfg, name, seq, skip=1: asked.append((model, name, seq, skip))
+                        or pred)
+    clock = iter([10.0, 12.0])
+    monkeypatch.setattr(learned_prior.time, "perf_counter", lambda: next(clock))
+    cfg = load_config("tiny")
+    motions, fps = learned_prior.deeppco_motions("model", learned_prior.Drive("d", cfg, "10", 3))
+    assert built == [("panoramic", ["10"])] and asked == [("model", "deeppco", "10", 3)]
+    np.testing.assert_allclose(motions, from_6dof(pred))
+    assert fps == 3.0  # 6 pairs in 2 s
