@@ -330,3 +330,26 @@ def test_deeppcos_motions_are_its_predictions_as_poses_at_its_rate(monkeypatch):
     assert built == [("panoramic", ["10"])] and asked == [("model", "deeppco", "10", 3)]
     np.testing.assert_allclose(motions, from_6dof(pred))
     assert fps == 3.0  # 6 pairs in 2 s
+
+
+def test_kiss_icps_scores_are_on_the_studys_frames(monkeypatch):
+    opened = {}
+
+    class Drive:
+        def __init__(self, root, sequence, frames=None):
+            opened[sequence] = frames
+
+        def __len__(self):
+            return 50
+
+    def evaluate(kitti, poses=None, lengths=None):
+        return {"t_rel_m": 0.5, "r_rel_deg": 0.25, "t_err_pct": 2, "r_err_deg_per_100m": 1,
+                "ate": 9}
+
+    monkeypatch.setattr(robustness, "KittiOdometry", Drive)
+    monkeypatch.setattr("pco.baselines.icp.evaluate_icp", evaluate)
+    cfg = load_config("tiny", {"robustness.icp_frames": 30})
+    scores = robustness.icp_metrics(cfg, "04", "poses", {"frames_per_s": 12.5})
+    assert scores == {"t_rel_m": 0.5, "r_rel_deg": 0.25, "t_err_pct": 2.0,
+                      "r_err_deg_per_100m": 1.0, "fps": 12.5}
+    assert opened["04"] == slice(0, 30)
