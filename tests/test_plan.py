@@ -55,6 +55,8 @@ def test_a_long_or_large_run_asks_and_a_short_small_one_does_not():
     long.trainings.append(_training(seed=1, samples=540))
     assert long.seconds == 5400.0 and long.needs_asking()
     assert long.questions() == ["this run takes about 1.5 h and writes 0.0 GB"]
+    hours = _plan([Training("deeppco", 0, 1, 5221, "train", "float32", 1.0)])
+    assert hours.questions() == ["this run takes about 1.5 h and writes 0.0 GB"]  # 1.4503 h
     large = _plan([_training()], {"caches": 6 * GB})
     assert large.needs_asking() and large.questions() == [
         "this run takes about 0.5 h and writes 6.0 GB"]
@@ -72,11 +74,15 @@ def test_training_flownets_from_scratch_asks_only_at_the_papers_width():
 
 
 def test_the_disk_check_counts_the_headroom_of_a_running_training():
-    plan = _plan([_training()], {"runs": 6 * GB}, free=7 * GB, headroom=GB // 2)
-    plan.check_disk()
-    plan.headroom = GB + 1
-    with pytest.raises(PlanError, match=r"writes about 7.0 GB \(runs 6.0 GB\), 7.0 GB is free"):
+    plan = _plan([_training()], {"runs": 6 * GB, "data": GB // 2}, free=7 * GB, headroom=GB // 2)
+    plan.check_disk()  # exactly what is free: enough
+    plan.headroom = GB // 2 + 1
+    with pytest.raises(PlanError) as error:
         plan.check_disk()
+    assert str(error.value) == (
+        f"not enough disk at {plan.where}: this reproduction writes about 7.0 GB (runs 6.0 GB, "
+        "data 512.0 MB), 7.0 GB is free. Free some space, or choose a smaller profile "
+        "(--profile quick or tiny).")
 
 
 def test_sizes_read_in_the_largest_unit_that_fits():
@@ -95,9 +101,9 @@ def test_the_plan_trains_deeppco_per_seed_and_every_other_model_once():
                     ("deeppco_single_branch", 0), ("deeppco_single_branch", 3),
                     ("deeppco_augmented", 3)]
     alone = planned_runs(load_config("tiny", {"tables.subnetworks_alone": True}))
-    assert [r for r in alone if "subnet" in r[0]] == [
-        ("translation_subnet", 0), ("translation_subnet", 1), ("flownet_subnet", 0),
-        ("flownet_subnet", 1)]
+    assert alone[:6] == [("deeppco", 0), ("deeppco", 1), ("translation_subnet", 0),
+                         ("translation_subnet", 1), ("flownet_subnet", 0), ("flownet_subnet", 1)]
+    assert len(alone) == 2 + 4 + 5 + 2 + 1
 
 
 def test_the_disk_estimate_of_tiny_from_nothing(tmp_path, monkeypatch):
@@ -134,17 +140,40 @@ def test_a_plan_times_each_model_once_and_reuses_or_resumes_what_exists(tmp_path
 
     cfg = load_config("tiny")
     timed = []
-    monkeypatch.setattr(plan_module, "frame_counts", lambda cfg: {"00": 30, "04": 30, "10": 30})
-    monkeypatch.setattr(plan_module, "scans_to_simulate", lambda cfg, frames: 0)
-    monkeypatch.setattr(plan_module, "time_model",
-                        lambda cfg, model, device: timed.append(model) or (4.0, "bfloat16", 250))
-    monkeypatch.setattr(plan_module, "training_samples",
-                        lambda cfg, model, frames: 100 if model == "deeppco" else 40)
-    monkeypatch.setattr(plan_module, "free_space", lambda path: (7 * GB, tmp_path))
+    frames = {"00": 30, "04": 30, "10": 30}
+
+    def counted(got, *args):  # a fake's arguments: the plan's config and frames
+        assert got is cfg and all(a is frames for a in args)
+
+    def timing(c, model, device):
+        assert c is cfg and device == "cpu"
+        timed.append(model)
+        return 4.0, "bfloat16", 250
+
+    def samples(c, model, f):
+        counted(c, f)
+        return 100 if model == "deeppco" else 40
+
+    def status(c, model, seed):
+        assert c is cfg
+        return done.get((model, seed), (None, False))
+
+    def disk(c, f, trainings):
+        counted(c, f)
+        return {"runs": len(trainings)}, 7
+
+    monkeypatch.setenv("PCO_HOME", str(tmp_path))
+    monkeypatch.setattr(plan_module, "frame_counts", lambda c: counted(c) or frames)
+    monkeypatch.setattr(plan_module, "scans_to_simulate", lambda c, f: counted(c, f) or 0)
+    monkeypatch.setattr(plan_module, "time_model", timing)
+    monkeypatch.setattr(plan_module, "training_samples", samples)
+    monkeypatch.setattr(plan_module, "disk_estimate", disk)
+    monkeypatch.setattr(plan_module, "free_space",
+                        lambda path: (7 * GB, tmp_path) if path == tmp_path else None)
     done = {("deeppco", 0): (tmp_path, True), ("deeppco", 1): (tmp_path, False)}
-    monkeypatch.setattr(experiments, "run_status",
-                        lambda cfg, model, seed: done.get((model, seed), (None, False)))
+    monkeypatch.setattr(experiments, "run_status", status)
     plan = plan_module.make_plan(cfg, "cpu", "CPU (2 cores)")
+    assert plan.cfg is cfg and plan.disk == {"runs": len(plan.trainings)} and plan.headroom == 7
     status = {(t.model, t.seed): t.status for t in plan.trainings}
     assert status[("deeppco", 0)] == "reuse" and status[("deeppco", 1)] == "resume"
     assert {s for k, s in status.items() if k[0] != "deeppco"} == {"train"}
@@ -157,10 +186,15 @@ def test_a_plan_times_each_model_once_and_reuses_or_resumes_what_exists(tmp_path
         "CPU (2 cores)", 7 * GB, tmp_path, 0)
     assert plan.trainings[0].flownet == FROM_SCRATCH and \
         {t.flownet for t in plan.trainings if t.model == "pointnet"} == {None}
+    weights = tmp_path / "flownets.pth"
+    weights.write_bytes(b"w")
+    cfg = load_config("tiny", {"model.width": 1.0, "train.flownet_weights": str(weights)})
     fresh = plan_module.make_plan(cfg, "cpu", fresh=True)
     assert {t.status for t in fresh.trainings} == {"train"} and fresh.device == "cpu"
-    monkeypatch.setattr(plan_module, "scans_to_simulate", lambda cfg, frames: 5)
-    assert {t.status for t in plan_module.make_plan(cfg, "cpu").trainings} == {"train"}
+    assert fresh.trainings[0].flownet.startswith(f"FlowNetS: pretrained from {weights}")
+    monkeypatch.setattr(plan_module, "scans_to_simulate", lambda c, f: 5)
+    missing = plan_module.make_plan(cfg, "cpu")
+    assert {t.status for t in missing.trainings} == {"train"} and missing.scans_to_simulate == 5
 
 
 def test_free_space_is_read_where_the_folder_will_be(tmp_path):
@@ -168,3 +202,81 @@ def test_free_space_is_read_where_the_folder_will_be(tmp_path):
 
     free, where = free_space(tmp_path / "not" / "yet")
     assert where == tmp_path and free > 0
+
+
+def test_the_whole_first_screen(tmp_path, monkeypatch):
+    weights = tmp_path / "flownets.pth"
+    weights.write_bytes(b"w")
+    monkeypatch.setenv("PCO_KITTI_ROOT", str(tmp_path / "kitti"))
+    cfg = load_config("tiny")
+    pretrained = "FlowNetS: pretrained from flownets.pth (sha256 0)"
+    plan = Plan(cfg, "CPU", [
+        Training("deeppco", 0, 10, 360, "train", "float32", 2.0, 1, FROM_SCRATCH),
+        Training("deeppco", 1, 10, 360, "resume", "bfloat16", 2.5, 1, FROM_SCRATCH),
+        Training("two_stream", 0, 3, 50, "reuse", "float32", None, 1, None),
+        Training("flownet_subnet", 0, 1, 60, "train", "float32", 1.0, 1, pretrained)],
+        {"data": 2 * GB, "caches": 3 * 2**20}, 0, 5 * GB, tmp_path, scans_to_simulate=90)
+    assert plan.first_screen() == "\n".join([
+        f"pco reproduce: profile 'tiny' on real KITTI at {tmp_path / 'kitti'}",
+        "device: CPU",
+        f"disk: 2.0 GB to write (data 2.0 GB, caches 3.0 MB), 5.0 GB free at {tmp_path}",
+        "",
+        "training                 seed epochs  samples precision samples/s      min  FlowNetS   status",
+        "deeppco                     0     10      360   float32         2     30.0  scratch    train",
+        "deeppco                     1     10      360  bfloat16         2     24.0  scratch    resume",
+        "two_stream                  0      3       50   float32         -      0.0  -          reuse",
+        "flownet_subnet              0      1       60   float32         1      1.0  pretrained train",
+        "",
+        "time: about 55 min for the 3 of 4 trainings not finished yet (timed here; data, caches, "
+        "evaluation and notebooks come on top)",
+        f"{FROM_SCRATCH}: deeppco 0, deeppco 1",
+        f"{pretrained}: flownet_subnet 0",
+        "data: 90 scans to simulate first"])
+    monkeypatch.delenv("PCO_KITTI_ROOT")
+    plan.cfg = load_config("tiny")
+    assert plan.first_screen().startswith(
+        "pco reproduce: profile 'tiny' on synthetic KITTI (simulated HDL-64E) at ")
+
+
+def test_only_incomplete_synthetic_drives_are_simulated(tmp_path, monkeypatch):
+    from pco.data.synthetic import MANIFEST
+    from pco.plan import scans_to_simulate
+
+    monkeypatch.setenv("PCO_HOME", str(tmp_path))
+    cfg = load_config("tiny")
+    for seq in ("00", "04"):
+        folder = cfg.data_root / "sequences" / seq
+        folder.mkdir(parents=True)
+        (folder / MANIFEST).write_text("{}")
+    # 00 complete; 04 written but short of its 30 frames; 10 not written
+    assert scans_to_simulate(cfg, {"00": 30, "04": 29, "10": 0}) == 60
+    assert scans_to_simulate(cfg, {"00": 30, "04": 30, "10": 30}) == 30
+    monkeypatch.setenv("PCO_KITTI_ROOT", str(tmp_path))
+    assert scans_to_simulate(load_config("tiny"), {"00": 0, "04": 0, "10": 0}) == 0
+
+
+def test_what_is_on_disk_already_is_not_counted_again(tmp_path, monkeypatch):
+    from pco.data.synthetic import MANIFEST
+    from pco.learned_prior import scenario_root
+    from pco.plan import disk_estimate
+
+    monkeypatch.setenv("PCO_HOME", str(tmp_path))
+    monkeypatch.setattr("pco.dataset.cache_stem",
+                        lambda cfg, enc, seq, c=None: (f"{cfg.name}-{seq}-{enc}-{c and c.name}", {}))
+    cfg = load_config("tiny")
+    frames = {"00": 30, "04": 30, "10": 30}
+    for seq in frames:  # every drive simulated
+        (cfg.data_root / "sequences" / seq).mkdir(parents=True)
+        (cfg.data_root / "sequences" / seq / MANIFEST).write_text("{}")
+    (scenario_root(cfg, "turns") / "sequences" / "10" / "velodyne").mkdir(parents=True)
+    cfg.cache_dir.mkdir()
+    for name in ("tiny-04-pointnet-None", "tiny-10-panoramic-noise-0.1"):
+        (cfg.cache_dir / f"{name}.npy").write_bytes(b"")
+    reused = [Training("deeppco", 0, 2, 10, "reuse", parameters=1000)]
+    disk, headroom = disk_estimate(cfg, frames, reused)
+    scan = 64 * 1024 * 0.92 * 16
+    panorama, pointnet, grid = 30 * (4096 + 128), 30 * (6144 + 128), 30 * (7168 * 2 + 128)
+    assert disk["data"] == int(2 * 30 * scan)  # braking and featureless only
+    assert disk["caches"] == (2 * panorama + 3 * (panorama + pointnet + grid) - pointnet
+                              + 6 * panorama)  # 7 levels of 10, one cached
+    assert disk["runs"] == 0 and headroom == 0  # nothing to train
