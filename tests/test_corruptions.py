@@ -130,11 +130,12 @@ def test_a_bad_corruption_is_named(kind, level, message):
 
 def test_beams_and_motion_say_what_they_need(drive):
     scan = drive[0][0]
-    with pytest.raises(CorruptionError, match="sensor"):
+    with pytest.raises(CorruptionError, match=r"^corruption beams: needs the sensor \(its rings\)$"):
         corrupt(scan, "beams", 32, seed=0)
-    with pytest.raises(CorruptionError, match="motion"):
+    with pytest.raises(CorruptionError, match=r"^corruption motion: needs the frame's motion "
+                       r"\(a 4x4 pose\)$"):
         corrupt(scan, "motion", 1, seed=0)
-    with pytest.raises(CorruptionError, match="divide"):
+    with pytest.raises(CorruptionError, match=r"^beams 24: must divide the sensor's 64 rings$"):
         corrupt(scan, "beams", 24, seed=0, sensor=SENSOR)
 
 
@@ -216,7 +217,8 @@ def test_a_corrupted_sequence_distorts_each_scan_by_its_motion_to_the_next():
         np.testing.assert_allclose(seq[i], motion_distortion(base.scan, forward), atol=1e-5)
         backward = motion_distortion(base.scan, np.linalg.inv(forward))
         assert np.abs(seq[i][:, :3] - backward[:, :3]).max() > 0.3
-    with pytest.raises(CorruptionError, match="sequence 05: motion distortion needs"):
+    with pytest.raises(CorruptionError, match="^sequence 05: motion distortion needs ground-truth "
+                       "poses$"):
         CorruptedSequence(_Drive(poses=False), Corruption("motion", 1))
     assert len(CorruptedSequence(_Drive(poses=False), Corruption("noise", 0.1))[0]) == 400
 
@@ -262,3 +264,14 @@ def test_fog_drops_every_return_beyond_its_range():
     assert np.linalg.norm(out[:, :3], axis=1).max() < 20.0
     # survival exp(-10/20) = 0.61 and exp(-19.9/20) = 0.37: 0.98 returns of 4 a scan
     assert np.mean(kept) == pytest.approx(np.exp(-0.5) + np.exp(-19.9 / 20), abs=0.05)
+
+
+def test_motion_distortion_of_a_straight_drive_moves_each_point_back_by_its_firing_time():
+    from pco.corruptions import motion_distortion
+    from pco.geometry import from_6dof
+
+    # ahead fires at the scan's pose, left a quarter frame earlier, behind half a frame
+    scan = np.array([[10.0, 0, 0, 0.3], [0, 10.0, 0, 0.3], [-10.0, 1e-9, 1.0, 0.3]], np.float32)
+    out = motion_distortion(scan, from_6dof(np.array([2.0, 0.4, 0, 0, 0, 0])))
+    np.testing.assert_allclose(out, [[10.0, 0, 0, 0.3], [0.5, 10.1, 0, 0.3], [-9.0, 0.2, 1.0, 0.3]],
+                               atol=1e-6)

@@ -163,13 +163,18 @@ def test_publish_rewrites_the_readme_block_and_twice_changes_nothing(report):
     assert published == ["REPORT.md", "config.yaml", "figures", "figures/a.png", "notebooks",
                          "notebooks/01.ipynb", "tables", "tables/table_i.csv", "tables/table_i.md",
                          "tables/table_i_validation.md"]
-    assert first.startswith("# pco\n\nintro\n\n" + README_BLOCK[0]) and "old numbers" not in first
-    assert first.endswith(README_BLOCK[1] + "\n\n## After\n")
-    assert "- DeepPCO is ahead.\n- It is not.\n" in first
-    assert first.index("| validation |") < first.index("| test |")
+    report = folder / "REPORT.md"
     # A: 0.17 / 0.1 and 0.1 / 0.1; B: 0.36 / 0.2 and 0.22 / 0.2
-    assert ("the Euclidean RMSE is 1.70-1.80 times the pooled RMSE, the mean per-axis RMSE "
-            "1.00-1.10 times it") in first
+    assert first == "\n".join([
+        "# pco", "", "intro", "", README_BLOCK[0], "",
+        f"From [`{report}`]({report}), the last quick reproduction. What it shows, in sentences "
+        "built from its tables (`pco.verdicts`):", "",
+        "- DeepPCO is ahead.", "- It is not.", "",
+        "Validation tails (what every choice was made on):", "", "| validation |", "",
+        "Test drives (reported as they came, never used to decide):", "", "| test |", "",
+        "Readings of t_rel in this table: the Euclidean RMSE is 1.70-1.80 times the pooled RMSE, "
+        "the mean per-axis RMSE 1.00-1.10 times it (README, \"Which t_rel\").", "",
+        README_BLOCK[1], "", "## After", ""])
     publish(out, folder, readme)
     assert readme.read_text() == first
     assert sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*")) == published
@@ -186,8 +191,12 @@ def test_publish_needs_the_readmes_results_block(report):
     readme.write_text("<!-- results: written by `python -m pco reproduce --publish` -->\n"
                       "<!-- results: end -->")
     publish(out, folder, readme)
-    assert "Each notebook's time in this run" in readme.read_text() and \
-        "| 01 | 3 s |" in readme.read_text()
+    assert ("Test drives (reported as they came, never used to decide):\n\n| test |\n\n"
+            "Readings of t_rel") in readme.read_text()
+    assert readme.read_text().endswith(
+        "Each notebook's time in this run (on a 2-core CPU, the trainings already done by the "
+        "reproduction; on tiny each takes seconds to a minute):\n\n| 01 | 3 s |\n\n"
+        "<!-- results: end -->")
 
 
 def test_table_iii_pairs_table_iis_translation_with_its_orientation_seed_by_seed():
@@ -278,3 +287,12 @@ def test_write_tables_puts_each_run_in_its_row(tmp_path, monkeypatch):
     no_validation = report_tables.write_tables(cfg, tmp_path / "b", results, table2,
                                                {"04": _metrics(0.25)}, {"04": _metrics(0.28)})
     assert "table_i_validation" not in no_validation
+
+
+def test_coverage_is_the_share_of_pixels_that_hold_a_return(monkeypatch):
+    image = np.zeros((2, 2, 4), np.uint8)
+    image[0, 0, :3] = 7  # scan 0: 3 of 8 pixels
+    image[1] = 255
+    monkeypatch.setattr("pco.dataset.open_cache",
+                        lambda cfg, seq, enc: (image, {}) if (seq, enc) == ("04", "panoramic") else None)
+    np.testing.assert_allclose(report_tables._coverage(load_config("tiny"), "04"), [3 / 8, 1.0])

@@ -54,3 +54,12 @@ def test_per_drive_a_curve_breaks_where_that_drive_doubles():
     assert breaking_level(rows, "dropout") == {"a": None}
     assert breaking_level(rows, "dropout", sequence="10") == {"a": 0.6}
     assert breaking_level(rows, "dropout", sequence="04") == {"a": None}
+
+
+def test_failures_default_to_half_a_metre_and_two_degrees():
+    gt = integrate(from_6dof(np.tile([1.0, 0, 0, 0, 0, 0], (9, 1))))
+    est = gt.copy()
+    est[3, 1, 3] += 0.55  # steps 2 and 3 off by 0.55 m
+    est[7:] = est[7:] @ from_6dof(np.array([0, 0, 0, 0, 0, np.radians(2.2)]))  # step 6 turned
+    assert failures(gt, est) == 3
+    assert failures(gt, est, max_t_m=0.6) == 1 and failures(gt, est, max_r_deg=2.5) == 2

@@ -67,8 +67,9 @@ def prior_study(tmp_path, monkeypatch):
         return out
 
     def trajectory(gt, est, Tr=None, lengths=None):  # "drift": where the estimate ends
-        return {"t_err_pct": float(est[-1, 0, 3]), "r_err_deg_per_100m": 0.0,
-                "t_rel_m": float(len(est)), "r_rel_deg": 0.0}
+        end = float(est[-1, 0, 3])
+        return {"t_err_pct": end, "r_err_deg_per_100m": end + 100, "t_rel_m": float(len(est)),
+                "r_rel_deg": end + 200, "ate": 0.0}
 
     monkeypatch.setattr(learned_prior, "drives", lambda cfg, progress=False: every)
     monkeypatch.setattr(learned_prior, "deeppco_motions", motions)
@@ -97,6 +98,9 @@ def test_the_prior_study_puts_each_odometry_in_its_own_row(prior_study):
     assert got[every, "kiss-icp"]["t_err_pct"] == pytest.approx(9.0)
     assert got[every, "kiss-icp + deeppco"]["t_err_pct"] == pytest.approx(10.0)
     assert got[second, "kiss-icp + deeppco"]["t_err_pct"] == pytest.approx(14.0)
+    assert got[second, "kiss-icp"]["r_err_deg_per_100m"] == pytest.approx(113.0)
+    assert got[second, "deeppco"]["r_rel_deg"] == pytest.approx(200 + 5 + 4 * 2.2)
+    assert got[every, "kiss-icp"]["t_rel_m"] == 5.0 and "ate" not in got[every, "kiss-icp"]
     # failures: only guided KISS-ICP's last step errs more than prior.max_t_m
     assert [got[every, m]["failures"] for m in learned_prior.METHODS] == [0, 0, 1]
     # frames per second: the guided one pays a DeepPCO pass per frame: 1 / (1/5 + 1/20)
@@ -123,6 +127,11 @@ def test_the_prior_study_reuses_its_results_until_the_weights_change(prior_study
     os.utime(run / "best.pt", (future, future))  # newer weights: every drive again
     learned_prior.study(cfg, run)
     assert len(calls["jobs"]) == 2 and len(calls["jobs"][1]) == 4 and calls["models"] == 2
+    scans = learned_prior.drives(cfg)[0].scans().files[0]
+    later = os.stat(run / "best.pt").st_mtime + 1000
+    os.utime(scans, (later, later))  # newer scans: every drive again (they share the file)
+    learned_prior.study(cfg, run)
+    assert len(calls["jobs"]) == 3
 
 
 #: the fake scores: t_rel of each method (its index + 1) plus the level's rank / 100
