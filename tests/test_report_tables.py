@@ -296,3 +296,19 @@ def test_coverage_is_the_share_of_pixels_that_hold_a_return(monkeypatch):
     monkeypatch.setattr("pco.dataset.open_cache",
                         lambda cfg, seq, enc: (image, {}) if (seq, enc) == ("04", "panoramic") else None)
     np.testing.assert_allclose(report_tables._coverage(load_config("tiny"), "04"), [3 / 8, 1.0])
+
+
+def test_an_evaluations_tables_give_a_row_per_drive_and_model_under_each_title():
+    from pco.tables import evaluation_tables
+
+    text = evaluation_tables(
+        {"ours": {"04": {"t_rel_m": 0.12345, "r_rel_deg": 0.5}, "10": {"t_rel_m": 0.2}},
+         "theirs": {"04": {"t_rel_m": 0.3, "r_rel_deg": 0.25}}},
+        {"Table I": ("t_rel_m", "r_rel_deg"), "Speed": ("frames_per_s",)})
+    table_i, speed = text.split("\n\n")
+    assert table_i.splitlines()[0] == "Table I" and speed.splitlines()[0] == "Speed"
+    rows = [[c.strip() for c in line.strip("|").split("|")] for line in table_i.splitlines()[1:]]
+    assert rows[0] == ["sequence", "model", "t_rel (m)", "r_rel (deg)"]
+    assert rows[2:] == [["04", "ours", "0.1235", "0.5"], ["04", "theirs", "0.3", "0.25"],
+                        ["10", "ours", "0.2", "nan"], ["10", "theirs", "nan", "nan"]]
+    assert "speed (frames/s)" in speed.splitlines()[1]
