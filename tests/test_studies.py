@@ -6,6 +6,7 @@ from __future__ import annotations
 from functools import partial
 
 import numpy as np
+import pytest
 from helpers import prior_rows, robustness_row
 
 from pco.geometry import from_6dof, integrate
@@ -63,3 +64,18 @@ def test_failures_default_to_half_a_metre_and_two_degrees():
     est[7:] = est[7:] @ from_6dof(np.array([0, 0, 0, 0, 0, np.radians(2.2)]))  # step 6 turned
     assert failures(gt, est) == 3
     assert failures(gt, est, max_t_m=0.6) == 1 and failures(gt, est, max_r_deg=2.5) == 2
+
+
+@pytest.mark.parametrize("kind", ["noise", "dropout", "beams", "fog", "motion"])
+def test_every_kind_breaks_at_its_first_level_twice_as_bad(kind):
+    from pco.corruptions import LEVELS
+    from pco.robustness import CLEAN, ordered_levels
+
+    levels = LEVELS[kind]  # clean first, then stronger: fewer beams, shorter fog
+    assert levels[0] == CLEAN[kind]
+    shuffled = [levels[-1], *levels[:-1]]  # rows in any order
+    growth = {lv: (1.0 + 0.6 * i) for i, lv in enumerate(levels)}  # x1, x1.6, x2.2, ...
+    rows = [robustness_row(kind, lv, "a", "04", 0.1 * growth[lv]) for lv in shuffled]
+    assert ordered_levels(rows, kind) == list(levels)
+    want = levels[min(2, len(levels) - 1)]  # motion: on is its only level
+    assert breaking_level(rows, kind, factor=2.0 if len(levels) > 2 else 1.5) == {"a": want}
