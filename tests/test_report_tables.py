@@ -102,14 +102,16 @@ def test_the_findings_name_the_first_method_to_break_for_every_kind():
 def test_the_beyond_section_writes_its_tables_and_findings(tmp_path, monkeypatch):
     from pco.report import beyond
 
-    saved = []
-    monkeypatch.setattr(beyond, "save_figure", lambda fig, path: saved.append(path.name))
+    saved, drawn = [], []
+    monkeypatch.setattr(beyond, "save_figure", lambda fig, path: saved.append((fig, path.name)))
     for plot in ("plot_error_vs_skip", "plot_prior_trajectories", "plot_corruption_curves"):
-        monkeypatch.setattr(f"pco.viz.{plot}", lambda *a, **k: None)
+        monkeypatch.setattr(f"pco.viz.{plot}",
+                            lambda *a, plot=plot: drawn.append((plot, a[1:])) or plot)
     prior = (prior_rows({1: 0, 2: 3}, "kiss-icp", 1.23456)
              + prior_rows({1: 0, 2: 0}, "kiss-icp + deeppco", 1.23456))
     robust = robustness_rows("fog", {"deeppco": {np.inf: 0.1, 50.0: 0.3}, "kiss-icp": {np.inf: 0.1, 50.0: 0.1}})
-    trajectories = {"10, every scan": {}, "10, every 2nd scan": {}, "braking": {}}
+    trajectories = {name: {} for name in ("10, every scan", "10, every 2nd scan", "braking",
+                                          "turns", "featureless", "10, every 3rd scan")}
     cfg = load_config("tiny")
     out = beyond.write_beyond(cfg, tmp_path, prior, trajectories, robust)
     assert out["findings"] == [
@@ -123,7 +125,15 @@ def test_the_beyond_section_writes_its_tables_and_findings(tmp_path, monkeypatch
     table = pd.read_csv(tmp_path / "tables" / "robustness.csv")
     assert list(table.columns) == ["kind", "level", "method", "sequence", "t_rel_m"]
     assert pd.read_csv(tmp_path / "tables" / "prior.csv")["t_err_pct"].tolist() == [1.2346] * 4
-    assert saved == ["error_vs_skip_10.png", "prior_trajectories.png", "corruption_fog.png"]
+    assert saved == [("plot_error_vs_skip", "error_vs_skip_10.png"),
+                     ("plot_prior_trajectories", "prior_trajectories.png"),
+                     ("plot_corruption_curves", "corruption_fog.png")]
+    # the last four drives that drop no scan from the trajectory figure's list
+    assert drawn == [("plot_error_vs_skip", ("10",)),
+                     ("plot_prior_trajectories", (["braking", "turns", "featureless",
+                                                   "10, every 3rd scan"],)),
+                     ("plot_corruption_curves", ("fog",))]
+    assert set(out["tables"]) == {"prior", "robustness"} and out["figures"] == []
 
 
 @pytest.fixture
