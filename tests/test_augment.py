@@ -54,7 +54,8 @@ def test_mirrored_pointnet_input_negates_y_only():
     assert torch.equal(out[..., [0, 2]], x[..., [0, 2]])
 
 
-def test_mirrored_pointgrid_is_the_grid_of_the_mirrored_scan():
+@pytest.mark.parametrize("k", [1, 3])
+def test_mirrored_pointgrid_is_the_grid_of_the_mirrored_scan(k):
     size, extent = (8, 8, 2), (-8.0, 8.0, -8.0, 8.0, -1.0, 1.0)
     rng = np.random.default_rng(3)
     cells = rng.permutation(8 * 8 * 2)[:60]  # one point in each of 60 distinct cells
@@ -62,12 +63,27 @@ def test_mirrored_pointgrid_is_the_grid_of_the_mirrored_scan():
     local = rng.uniform(0.1, 0.9, (60, 3))
     xyz = (np.stack([ix, iy, iz], 1) + local) * [2.0, 2.0, 1.0] + [-8.0, -8.0, -1.0]
     points = np.concatenate([xyz, np.zeros((60, 1))], 1).astype(np.float32)
-    kw = dict(grid_size=size, grid_points=1, grid_extent=extent, seed=0)
+    kw = dict(grid_size=size, grid_points=k, grid_extent=extent, seed=0)
     grid, mirrored = pointgrid(points, **kw), pointgrid(_mirror_points(points), **kw)
     pair = torch.tensor(np.concatenate([grid, grid]))[None]  # (1, 2C, X, Y, Z)
     out = mirror_input(pair, "pointgrid", extent)[0].numpy()
     c = grid.shape[0]
+    assert c == 3 * k + 1
     assert np.allclose(out[:c], mirrored, atol=1e-5) and np.allclose(out[c:], mirrored, atol=1e-5)
+    # the same through the mirrored dataset, one item and a batch
+    class Grids(torch.utils.data.Dataset):
+        def __len__(self):
+            return 1
+
+        def __getitem__(self, i):
+            return pair[0], torch.zeros(6)
+
+        def __getitems__(self, idx):
+            return [self[i] for i in idx]
+
+    ds = Mirrored(Grids(), "pointgrid", extent)
+    assert np.allclose(ds[1][0].numpy()[:c], mirrored, atol=1e-5)
+    assert np.allclose(ds.__getitems__([1])[0][0].numpy()[c:], mirrored, atol=1e-5)
     with pytest.raises(AugmentError, match="grid_extent symmetric in y"):
         mirror_input(pair, "pointgrid", (-8.0, 8.0, -4.0, 8.0, -1.0, 1.0))
 
@@ -94,8 +110,8 @@ def test_mirrored_dataset_appends_every_item_mirrored():
     x, y = ds[7]
     assert torch.equal(x, base.x[2].flip(-1))
     assert torch.equal(y, base.y[2] * torch.tensor([1.0, -1, 1, -1, 1, -1]))
-    batch = ds.__getitems__([7, 1, 9])
-    for (bx, by), i in zip(batch, (7, 1, 9)):
+    batch = ds.__getitems__([7, 1, 9, 5, -6, -1])
+    for (bx, by), i in zip(batch, (7, 1, 9, 5, -6, -1)):
         assert torch.equal(bx, ds[i][0]) and torch.equal(by, ds[i][1])
     with pytest.raises(IndexError, match="out of range"):
         ds[10]
@@ -131,10 +147,13 @@ def test_a_corruption_mix_corrupts_the_asked_fraction_by_every_version():
             assert abs((tag == v).mean() - fraction / 3) < 0.03, v
         assert [int(mix[i][0][1]) for i in range(n)] == list(range(n))  # item i stays item i
         assert np.array_equal(tag, _versions(CorruptionMix(clean, corrupted, fraction, seed=4)))
+        assert np.array_equal(tag, mix.version)  # 0: clean, v: the v-th corrupted set
     other = _versions(CorruptionMix(clean, corrupted, 0.7, seed=5))
     assert (other != tag).mean() > 0.3  # another seed, other items
     assert set(_versions(CorruptionMix(clean, corrupted[:1], 1.0))) == {1}
     assert set(_versions(CorruptionMix(clean, [], 0.9))) == {0}
+    assert np.array_equal(CorruptionMix(clean, corrupted, 0.7).version,
+                          CorruptionMix(clean, corrupted, 0.7, seed=0).version)  # seed 0
 
 
 def test_a_corruption_mix_gathers_a_batch_in_the_asked_order():

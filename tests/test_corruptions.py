@@ -275,3 +275,49 @@ def test_motion_distortion_of_a_straight_drive_moves_each_point_back_by_its_firi
     out = motion_distortion(scan, from_6dof(np.array([2.0, 0.4, 0, 0, 0, 0])))
     np.testing.assert_allclose(out, [[10.0, 0, 0, 0.3], [0.5, 10.1, 0, 0.3], [-9.0, 0.2, 1.0, 0.3]],
                                atol=1e-6)
+
+
+def test_beams_reach_the_sensor_through_apply_and_a_corrupted_sequence():
+    from pco.corruptions import CorruptedSequence
+
+    points, beam = _points_on_beams(SENSOR)
+
+    class Drive:  # no frame numbers: the index is the frame
+        sequence, poses, Tr = "04", None, None
+
+        def __len__(self):
+            return 2
+
+        def __getitem__(self, i):
+            return points
+
+    np.testing.assert_array_equal(Corruption("beams", 16).apply(points, seed=0, sensor=SENSOR),
+                                  points[beam % 4 == 0])
+    seq = CorruptedSequence(Drive(), Corruption("beams", 32), SENSOR)
+    np.testing.assert_array_equal(seq[1], points[beam % 2 == 0])
+    lost = CorruptedSequence(Drive(), Corruption("dropout", 0.5))
+    np.testing.assert_array_equal(lost[1], corrupt(points, "dropout", 0.5, seed=[4, 1, 7]))
+
+
+def test_three_columns_are_a_scan_and_a_negative_level_is_out_of_range():
+    xyz = np.random.default_rng(0).normal(0, 10, (50, 3))
+    assert corrupt(xyz, "noise", 0.1, seed=0).shape == (50, 3)
+    with pytest.raises(CorruptionError, match="corruption noise: level -0.1 out of range"):
+        parse("noise--0.1")
+
+
+def test_range_noise_is_centred_and_level_zero_leaves_even_the_nearest_point():
+    scan = np.c_[np.random.default_rng(1).normal(0, 20, (4000, 3)), np.ones(4000)]
+    r = np.linalg.norm(scan[:, :3], axis=1)
+    out = corrupt(scan, "noise", 0.2, seed=0)
+    assert abs(np.mean(np.linalg.norm(out[:, :3], axis=1) - r)) < 0.02  # no bias
+    near = np.array([[1e-4, 0, 0, 1.0], [5.0, 0, 0, 1.0]])
+    np.testing.assert_array_equal(corrupt(near, "noise", 0.0, seed=0), near)
+
+
+def test_fog_keeps_each_return_on_its_own_draw():
+    # 2000 returns at 10 m with a reflectance of 5 (not a coordinate), in fog of 20 m
+    scan = np.c_[np.full(2000, 10.0), np.zeros((2000, 2)), np.full(2000, 5.0)]
+    for seed in range(5):
+        kept = len(corrupt(scan, "fog", 20.0, seed=seed)) / 2000
+        assert abs(kept - np.exp(-0.5)) < 0.05, seed  # e^-1/2 of them, every time

@@ -103,37 +103,58 @@ def test_the_beyond_section_writes_its_tables_and_findings(tmp_path, monkeypatch
     from pco.report import beyond
 
     saved, drawn = [], []
-    monkeypatch.setattr(beyond, "save_figure", lambda fig, path: saved.append((fig, path.name)))
+    out_dir = tmp_path / "new" / "report"  # not there yet
+    def save(fig, path):
+        saved.append((fig, path.relative_to(out_dir).as_posix()))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(b"png")
+
+    monkeypatch.setattr(beyond, "save_figure", save)
     for plot in ("plot_error_vs_skip", "plot_prior_trajectories", "plot_corruption_curves"):
         monkeypatch.setattr(f"pco.viz.{plot}",
-                            lambda *a, plot=plot: drawn.append((plot, a[1:])) or plot)
+                            lambda *a, plot=plot: drawn.append((plot, a)) or plot)
     prior = (prior_rows({1: 0, 2: 3}, "kiss-icp", 1.23456)
              + prior_rows({1: 0, 2: 0}, "kiss-icp + deeppco", 1.23456))
-    robust = robustness_rows("fog", {"deeppco": {np.inf: 0.1, 50.0: 0.3}, "kiss-icp": {np.inf: 0.1, 50.0: 0.1}})
+    prior += [{**r, "drive": r["drive"].replace("10", "04", 1)} for r in prior]  # drive 04 too
+    robust = [{**r, "unit": "m", "fps": 3.0} for r in robustness_rows(
+        "fog", {"deeppco": {np.inf: 0.1, 50.0: 0.3}, "kiss-icp": {np.inf: 0.1, 50.0: 0.123456}})]
     trajectories = {name: {} for name in ("10, every scan", "10, every 2nd scan", "braking",
                                           "turns", "featureless", "10, every 3rd scan")}
-    cfg = load_config("tiny")
-    out = beyond.write_beyond(cfg, tmp_path, prior, trajectories, robust)
+    cfg = load_config("tiny", {"prior.sequences": ["04", "10"]})
+    out = beyond.write_beyond(cfg, out_dir, prior, trajectories, robust)
+    prior_line = ("With scans dropped from drive {}, KISS-ICP from its constant-velocity guess "
+                  "fails more often than with every scan from every 2nd scan on, and from "
+                  "DeepPCO's guess at no skip up to every 2nd scan: the learned guess makes it "
+                  "fail later.")
     assert out["findings"] == [
-        "Learned prior (07): With scans dropped from drive 10, KISS-ICP from its constant-velocity "
-        "guess fails more often than with every scan from every 2nd scan on, and from DeepPCO's "
-        "guess at no skip up to every 2nd scan: the learned guess makes it fail later.",
+        "Learned prior (07): " + prior_line.format("04"),
+        "Learned prior (07): " + prior_line.format("10"),
         "Robustness (08), fog, t_rel twice its clean value: on 04 DeepPCO first: DeepPCO at 50 m "
-        "(x3.00), KISS-ICP never (x1.00 at most)."]
-    assert (tmp_path / "tables" / "findings.md").read_text() == \
-        "".join(f"- {f}\n" for f in out["findings"])
-    table = pd.read_csv(tmp_path / "tables" / "robustness.csv")
+        "(x3.00), KISS-ICP never (x1.23 at most)."]
+    tables = out_dir / "tables"
+    assert (tables / "findings.md").read_text() == "".join(f"- {f}\n" for f in out["findings"])
+    table = pd.read_csv(tables / "robustness.csv")
     assert list(table.columns) == ["kind", "level", "method", "sequence", "t_rel_m"]
-    assert pd.read_csv(tmp_path / "tables" / "prior.csv")["t_err_pct"].tolist() == [1.2346] * 4
-    assert saved == [("plot_error_vs_skip", "error_vs_skip_10.png"),
-                     ("plot_prior_trajectories", "prior_trajectories.png"),
-                     ("plot_corruption_curves", "corruption_fog.png")]
-    # the last four drives that drop no scan from the trajectory figure's list
-    assert drawn == [("plot_error_vs_skip", ("10",)),
-                     ("plot_prior_trajectories", (["braking", "turns", "featureless",
-                                                   "10, every 3rd scan"],)),
-                     ("plot_corruption_curves", ("fog",))]
-    assert set(out["tables"]) == {"prior", "robustness"} and out["figures"] == []
+    assert table["t_rel_m"].tolist() == [0.1, 0.3, 0.1, 0.1235]  # 4 decimals
+    assert (tables / "robustness.md").read_text().splitlines()[:4] == [
+        "| kind   |    level | method   |   sequence |   t_rel_m |",
+        "|:-------|---------:|:---------|-----------:|----------:|",
+        "| fog    | inf      | deeppco  |         04 |    0.1000 |",
+        "| fog    |  50.0000 | deeppco  |         04 |    0.3000 |"]
+    assert pd.read_csv(tables / "prior.csv")["t_err_pct"].tolist() == [1.2346] * 8
+    assert [path for _, path in saved] == [
+        "figures/beyond/error_vs_skip_04.png", "figures/beyond/error_vs_skip_10.png",
+        "figures/beyond/prior_trajectories.png", "figures/beyond/corruption_fog.png"]
+    assert [fig for fig, _ in saved] == [name for name, _ in drawn]
+    # each figure from its rows; the last four drives that drop scans on the trajectories
+    assert [a[0] is prior for name, a in drawn if name == "plot_error_vs_skip"] == [True, True]
+    assert drawn[2] == ("plot_prior_trajectories", (trajectories, [
+        "braking", "turns", "featureless", "10, every 3rd scan"]))
+    assert drawn[3][0] == "plot_corruption_curves" and drawn[3][1][1] == "fog"
+    assert drawn[3][1][0] is robust
+    assert set(out["tables"]) == {"prior", "robustness"}
+    assert out["figures"] == sorted((out_dir / "figures" / "beyond").glob("*.png"))
+    assert len(out["figures"]) == 4
 
 
 @pytest.fixture

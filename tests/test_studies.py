@@ -32,6 +32,8 @@ def test_a_skip_fails_when_it_fails_more_frames_than_every_scan():
     assert failing_skip(rows, "10", "kiss-icp") == 5  # 1 failure with every scan is the floor
     assert failing_skip(rows, "10", "guided") == 3
     assert failing_skip(prior_rows({1: 0, 2: 0}, "kiss-icp"), "10", "kiss-icp") is None
+    assert failing_skip(prior_rows({1: 1, 2: 1, 3: 2}, "kiss-icp"), "10", "kiss-icp") == 3
+    assert failing_skip(prior_rows({2: 1, 3: 0}, "kiss-icp"), "10", "kiss-icp") == 2  # floor 0
     assert [ordinal(k) for k in (2, 3, 5, 11, 21)] == ["2nd", "3rd", "5th", "11th", "21st"]
 
 
@@ -79,3 +81,10 @@ def test_every_kind_breaks_at_its_first_level_twice_as_bad(kind):
     assert ordered_levels(rows, kind) == list(levels)
     want = levels[min(2, len(levels) - 1)]  # motion: on is its only level
     assert breaking_level(rows, kind, factor=2.0 if len(levels) > 2 else 1.5) == {"a": want}
+
+
+def test_a_step_exactly_at_the_threshold_is_no_failure():
+    gt = integrate(from_6dof(np.tile([1.0, 0, 0, 0, 0, 0], (5, 1))))
+    est = gt.copy()
+    est[3:, 1, 3] += 0.5  # step 2 exactly 0.5 m to the side
+    assert failures(gt, est, max_t_m=0.5) == 0 and failures(gt, est, max_t_m=0.4999) == 1

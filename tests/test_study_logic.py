@@ -26,7 +26,7 @@ class _Scans:
     def __init__(self, folder: Path, n: int, step: float):
         start = np.eye(4)
         start[0, 3] = 5.0
-        self.poses, self.Tr = start @ integrate(_steps(n - 1, step)), np.eye(4)
+        self.poses, self.Tr = start @ integrate(_steps(n - 1, step)), "Tr of 10"
         self.files = [folder / "000000.bin"]
         self.files[0].write_bytes(b"scan")
 
@@ -37,7 +37,7 @@ def prior_study(tmp_path, monkeypatch):
     DeepPCO steps 10 % too long, plain KISS-ICP exact, guided KISS-ICP 1 m off at the end."""
     from pco.baselines import icp
 
-    cfg = load_config("tiny")
+    cfg = load_config("tiny", {"prior.max_r_deg": 1.0})
     scans = {"10, every scan": _Scans(tmp_path, 5, 1.0), "10, every 2nd scan": _Scans(tmp_path, 5, 2.0)}
 
     @dataclass(frozen=True)
@@ -47,14 +47,18 @@ def prior_study(tmp_path, monkeypatch):
 
     every = [Drive(name, cfg, "10", skip) for name, skip in
              (("10, every scan", 1), ("10, every 2nd scan", 2))]
-    calls = {"jobs": [], "models": 0}
+    calls = {"jobs": [], "models": 0, "progress": []}
 
     def motions(model, drive):
+        assert model == "model"
         step = {1: 1.0, 2: 2.0}[drive.skip]
-        return _steps(4, 1.1 * step), 20.0  # 20 pairs per second
+        out = _steps(4, 1.1 * step)
+        out[-1] = out[-1] @ from_6dof(np.array([0, 0, 0, 0, 0, np.radians(1.5)]))  # turned
+        return out, 20.0  # 20 pairs per second
 
-    def kiss_icp(jobs, progress=False):
+    def kiss_icp(jobs, progress):
         calls["jobs"].append(jobs)
+        calls["progress"].append(progress)
         out = []
         for job in jobs:
             step = job["frames"].step
@@ -66,18 +70,25 @@ def prior_study(tmp_path, monkeypatch):
                 out.append((poses, {"frames_per_s": 10.0}))
         return out
 
-    def trajectory(gt, est, Tr=None, lengths=None):  # "drift": where the estimate ends
+    def trajectory(gt, est, Tr, lengths):  # "drift": where the estimate ends
+        assert Tr == "Tr of 10" and lengths == cfg.eval.segment_lengths
+        assert any(gt is s.poses for s in scans.values())
         end = float(est[-1, 0, 3])
         return {"t_err_pct": end, "r_err_deg_per_100m": end + 100, "t_rel_m": float(len(est)),
                 "r_rel_deg": end + 200, "ate": 0.0}
 
-    monkeypatch.setattr(learned_prior, "drives", lambda cfg, progress=False: every)
+    def drives(c, progress):
+        assert c is cfg
+        calls["progress"].append(progress)
+        return every
+
+    monkeypatch.setattr(learned_prior, "drives", drives)
     monkeypatch.setattr(learned_prior, "deeppco_motions", motions)
     monkeypatch.setattr(icp, "run_kiss_icp_jobs", kiss_icp)
     monkeypatch.setattr("pco.evaluate.evaluate_trajectory", trajectory)
-    monkeypatch.setattr("pco.runs.load_model",
-                        lambda run: calls.__setitem__("models", calls["models"] + 1) or "model")
     run = tmp_path / "run"
+    monkeypatch.setattr("pco.runs.load_model", lambda r: r == run and calls.__setitem__(
+        "models", calls["models"] + 1) or "model")
     run.mkdir()
     (run / "best.pt").write_bytes(b"weights")
     past = os.stat(run / "best.pt").st_mtime - 100
@@ -101,8 +112,10 @@ def test_the_prior_study_puts_each_odometry_in_its_own_row(prior_study):
     assert got[second, "kiss-icp"]["r_err_deg_per_100m"] == pytest.approx(113.0)
     assert got[second, "deeppco"]["r_rel_deg"] == pytest.approx(200 + 5 + 4 * 2.2)
     assert got[every, "kiss-icp"]["t_rel_m"] == 5.0 and "ate" not in got[every, "kiss-icp"]
-    # failures: only guided KISS-ICP's last step errs more than prior.max_t_m
-    assert [got[every, m]["failures"] for m in learned_prior.METHODS] == [0, 0, 1]
+    # failures: DeepPCO's last step turned 1.5 deg > prior.max_r_deg, guided's last 1 m off
+    assert [got[every, m]["failures"] for m in learned_prior.METHODS] == [1, 0, 1]
+    assert (run / "prior" / "synthetic-tiny-10-skip2.json").is_file()
+    assert calls["progress"] == [False, False]  # drives, then KISS-ICP: no bars unless asked
     # frames per second: the guided one pays a DeepPCO pass per frame: 1 / (1/5 + 1/20)
     assert [got[every, m]["fps"] for m in learned_prior.METHODS] == [20.0, 10.0, 4.0]
     assert got[every, "kiss-icp"]["m/frame"] == 1.0 and got[second, "kiss-icp"]["m/frame"] == 2.0
@@ -111,7 +124,7 @@ def test_the_prior_study_puts_each_odometry_in_its_own_row(prior_study):
     (jobs,) = calls["jobs"]
     assert ["guesses" in j for j in jobs] == [False, True, False, True]
     assert [j["frames"] for j in jobs] == [slice(None, None, 1)] * 2 + [slice(None, None, 2)] * 2
-    np.testing.assert_allclose(jobs[3]["guesses"], _steps(4, 2.2))
+    np.testing.assert_allclose(jobs[3]["guesses"][:, :3, 3], _steps(4, 2.2)[:, :3, 3])
     t = trajectories[every]
     assert list(t) == ["ground truth", *learned_prior.METHODS]
     np.testing.assert_allclose(t["kiss-icp"], t["ground truth"], atol=1e-12)
@@ -120,14 +133,19 @@ def test_the_prior_study_puts_each_odometry_in_its_own_row(prior_study):
 
 def test_the_prior_study_reuses_its_results_until_the_weights_change(prior_study):
     cfg, run, calls = prior_study
-    first = learned_prior.study(cfg, run)[0]
+    first = learned_prior.study(cfg, run, progress=True)[0]
+    assert calls["progress"] == [True, True]
+    # a result written in the same instant as the weights is fresh
+    weights = os.stat(run / "best.pt").st_mtime
+    for f in (run / "prior").iterdir():
+        os.utime(f, (weights, weights))
     assert learned_prior.study(cfg, run)[0] == first
     assert len(calls["jobs"]) == 1 and calls["models"] == 1  # nothing computed again
     future = os.stat(run / "best.pt").st_mtime + 1000
     os.utime(run / "best.pt", (future, future))  # newer weights: every drive again
     learned_prior.study(cfg, run)
     assert len(calls["jobs"]) == 2 and len(calls["jobs"][1]) == 4 and calls["models"] == 2
-    scans = learned_prior.drives(cfg)[0].scans().files[0]
+    scans = learned_prior.drives(cfg, False)[0].scans().files[0]
     later = os.stat(run / "best.pt").st_mtime + 1000
     os.utime(scans, (later, later))  # newer scans: every drive again (they share the file)
     learned_prior.study(cfg, run)
@@ -230,7 +248,10 @@ def test_the_prior_drives_are_the_skip_sweep_then_the_scenarios(tmp_path, monkey
     monkeypatch.setattr("pco.data.synthetic.simulate",
                         lambda root, seqs, **kw: simulated.append((root, seqs, kw)))
     cfg = load_config("tiny", {"prior.skips": [1, 2, 3], "prior.scenarios": ["braking", "turns"]})
+    assert learned_prior.drives(cfg, progress=True) and simulated[-1][2]["progress"] is True
+    simulated.clear()
     every = learned_prior.drives(cfg)
+    assert simulated[0][2]["progress"] is False
     assert [(d.name, d.sequence, d.skip) for d in every] == [
         ("10, every scan", "10", 1), ("10, every 2nd scan", "10", 2), ("10, every 3rd scan", "10", 3),
         ("braking", "10", 1), ("turns", "10", 1)]
@@ -328,15 +349,16 @@ def test_growth_is_each_level_over_the_clean_one_mean_or_per_drive():
 def test_deeppcos_motions_are_its_predictions_as_poses_at_its_rate(monkeypatch):
     built, asked = [], []
     pred = np.array([[1.0, 0, 0, 0, 0, 0.1]] * 6)
-    monkeypatch.setattr("pco.dataset.build_cache", lambda cfg, enc, seqs: built.append((enc, seqs)))
+    cfg = load_config("tiny")
+    monkeypatch.setattr("pco.dataset.build_cache",
+                        lambda c, enc, seqs: built.append((c is cfg, enc, seqs)))
     monkeypatch.setattr("pco.experiments.predict_sequence",
-                        lambda model, cfg, name, seq, skip=1: asked.append((model, name, seq, skip))
-                        or pred)
+                        lambda model, c, name, seq, skip=1: asked.append(
+                            (model, c is cfg, name, seq, skip)) or pred)
     clock = iter([10.0, 12.0])
     monkeypatch.setattr(learned_prior.time, "perf_counter", lambda: next(clock))
-    cfg = load_config("tiny")
     motions, fps = learned_prior.deeppco_motions("model", learned_prior.Drive("d", cfg, "10", 3))
-    assert built == [("panoramic", ["10"])] and asked == [("model", "deeppco", "10", 3)]
+    assert built == [(True, "panoramic", ["10"])] and asked == [("model", True, "deeppco", "10", 3)]
     np.testing.assert_allclose(motions, from_6dof(pred))
     assert fps == 3.0  # 6 pairs in 2 s
 
@@ -362,3 +384,9 @@ def test_kiss_icps_scores_are_on_the_studys_frames(monkeypatch):
     assert scores == {"t_rel_m": 0.5, "r_rel_deg": 0.25, "t_err_pct": 2.0,
                       "r_err_deg_per_100m": 1.0, "fps": 12.5}
     assert opened["04"] == slice(0, 30)
+
+
+def test_a_drive_reads_every_skip_th_scan(monkeypatch):
+    monkeypatch.setattr(learned_prior, "KittiOdometry", lambda root, seq, frames: (root, seq, frames))
+    cfg = load_config("tiny")
+    assert learned_prior.Drive("d", cfg, "10", 3).scans() == (cfg.data_root, "10", slice(None, None, 3))
