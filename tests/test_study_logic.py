@@ -5,6 +5,7 @@ cached and what is computed again."""
 from __future__ import annotations
 
 import os
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -170,15 +171,17 @@ def robustness_study(tmp_path, monkeypatch):
     def name(c):
         return "clean" if c is None else c.name
 
-    def kiss_icp(jobs, progress=False):
+    def kiss_icp(jobs, progress):
+        assert progress is False
         calls["icp"] += [(j["sequence"], name(j["corruption"]), j["frames"]) for j in jobs]
         return [((j["sequence"], name(j["corruption"])), {"frames_per_s": 7.0}) for j in jobs]
 
-    def icp_scores(cfg, seq, poses, stats):
-        assert poses[0] == seq
+    def icp_scores(c, seq, poses, stats):
+        assert c is cfg and poses[0] == seq
         return {"t_rel_m": 3 + RANK[poses[1]] / 100 + (seq == "10"), "fps": stats["frames_per_s"]}
 
-    def net_scores(cfg, model, seq, corruption):
+    def net_scores(c, model, seq, corruption):
+        assert c is cfg
         calls["nets"].append((model, seq, name(corruption)))
         return {"t_rel_m": {"plain": 1, "augmented": 2}[model] + RANK[name(corruption)] / 100
                 + (seq == "10")}
@@ -186,8 +189,10 @@ def robustness_study(tmp_path, monkeypatch):
     monkeypatch.setattr(icp, "run_kiss_icp_jobs", kiss_icp)
     monkeypatch.setattr(robustness, "icp_metrics", icp_scores)
     monkeypatch.setattr(robustness, "network_metrics", net_scores)
-    monkeypatch.setattr(robustness, "frame_count", lambda cfg, seq: {"04": 6, "10": 8}[seq])
-    monkeypatch.setattr(experiments, "data_mtime", lambda cfg, seqs: 1000.0)
+    monkeypatch.setattr(robustness, "frame_count",
+                        lambda c, seq: {"04": 6, "10": 8}[seq] if c is cfg else None)
+    monkeypatch.setattr(experiments, "data_mtime",
+                        lambda c, seqs: 1000.0 if c is cfg and seqs in (["04"], ["10"]) else None)
     monkeypatch.setattr("pco.runs.load_model", lambda run: Path(run).name)
     runs = {}
     for method, folder in (("deeppco", "plain"), ("deeppco augmented", "augmented")):
@@ -219,12 +224,22 @@ def test_the_robustness_study_gives_every_method_its_own_score_at_every_level(ro
                             for c in ("clean", "noise-0.1", "noise-0.3", "dropout-0.6")]
     assert sorted(calls["nets"]) == sorted((m, s, c) for m in ("plain", "augmented")
                                            for s in ("04", "10") for c in RANK)
+    home = cfg.runs_dir.parent
+    assert sorted(p.relative_to(home).as_posix() for p in home.rglob("*.json")) == sorted(
+        [f"runs/kiss-icp/robustness/synthetic-tiny-{s}-{n}-{c}.json"
+         for s, n in (("04", 6), ("10", 8)) for c in RANK]
+        + [f"{run}/robustness/{s}-{n}-{c}.json" for run in ("plain", "augmented")
+           for s, n in (("04", 6), ("10", 8)) for c in RANK])
 
 
 def test_a_new_level_computes_only_that_level(robustness_study, monkeypatch):
     cfg, runs, calls = robustness_study
     robustness.study(cfg, runs)
     calls["icp"].clear(), calls["nets"].clear()
+    for f in cfg.runs_dir.parent.rglob("*.json"):  # written in the same instant: still fresh
+        os.utime(f, (1000.0, 1000.0))
+    for run in runs.values():
+        os.utime(run / "best.pt", (1000.0, 1000.0))
     assert robustness.study(cfg, runs) and calls == {"icp": [], "nets": []}  # all reused
     monkeypatch.setitem(RANK, "dropout-0.9", 4)
     cfg.robustness.dropout = [0.6, 0.9]
@@ -235,7 +250,7 @@ def test_a_new_level_computes_only_that_level(robustness_study, monkeypatch):
                                      ("plain", "04", "dropout-0.9"), ("plain", "10", "dropout-0.9")]
     assert sorted(r["t_rel_m"] for r in rows if r["level"] == 0.9 and r["method"] == "deeppco"
                   ) == pytest.approx([1.04, 2.04])
-    future = os.stat(runs["deeppco"] / "best.pt").st_mtime + 1000
+    future = time.time() + 1000
     os.utime(runs["deeppco"] / "best.pt", (future, future))  # one run retrained: only its scores
     calls["nets"].clear()
     robustness.study(cfg, runs)
@@ -302,6 +317,7 @@ def test_deeppco_is_scored_on_the_frames_kiss_icp_scores(monkeypatch):
 
     class Drive:
         def __init__(self, root, sequence, frames=None):
+            assert (root, sequence) == (cfg.data_root, "04")
             self.poses, self.Tr = np.arange(40), "Tr"
 
         def __len__(self):
@@ -309,7 +325,8 @@ def test_deeppco_is_scored_on_the_frames_kiss_icp_scores(monkeypatch):
 
     seen = {}
 
-    def predict(model, cfg, name, sequence, corruption=None):
+    def predict(model, c, name, sequence, corruption=None):
+        assert c is cfg
         seen["predict"] = (model, name, sequence, corruption)
         return np.arange(39)
 
@@ -317,10 +334,10 @@ def test_deeppco_is_scored_on_the_frames_kiss_icp_scores(monkeypatch):
         seen["evaluate"] = (poses, pred, Tr, lengths)
         return {"t_rel_m": 1, "r_rel_deg": 2, "t_err_pct": 3, "r_err_deg_per_100m": 4, "other": 5}
 
+    cfg = load_config("tiny", {"robustness.icp_frames": 10})
     monkeypatch.setattr(robustness, "KittiOdometry", Drive)
     monkeypatch.setattr("pco.experiments.predict_sequence", predict)
     monkeypatch.setattr("pco.evaluate.evaluate_predictions", evaluate)
-    cfg = load_config("tiny", {"robustness.icp_frames": 10})
     c = Corruption("noise", 0.1)
     assert robustness.network_metrics(cfg, "model", "04", c) == {
         "t_rel_m": 1.0, "r_rel_deg": 2.0, "t_err_pct": 3.0, "r_err_deg_per_100m": 4.0}
@@ -368,18 +385,21 @@ def test_kiss_icps_scores_are_on_the_studys_frames(monkeypatch):
 
     class Drive:
         def __init__(self, root, sequence, frames=None):
+            assert root == cfg.data_root
             opened[sequence] = frames
 
         def __len__(self):
             return 50
 
-    def evaluate(kitti, poses=None, lengths=None):
+    def evaluate(kitti, poses, lengths):
+        assert isinstance(kitti, Drive) and poses == "poses"
+        assert lengths == cfg.eval.segment_lengths
         return {"t_rel_m": 0.5, "r_rel_deg": 0.25, "t_err_pct": 2, "r_err_deg_per_100m": 1,
                 "ate": 9}
 
+    cfg = load_config("tiny", {"robustness.icp_frames": 30})
     monkeypatch.setattr(robustness, "KittiOdometry", Drive)
     monkeypatch.setattr("pco.baselines.icp.evaluate_icp", evaluate)
-    cfg = load_config("tiny", {"robustness.icp_frames": 30})
     scores = robustness.icp_metrics(cfg, "04", "poses", {"frames_per_s": 12.5})
     assert scores == {"t_rel_m": 0.5, "r_rel_deg": 0.25, "t_err_pct": 2.0,
                       "r_err_deg_per_100m": 1.0, "fps": 12.5}
