@@ -148,10 +148,14 @@ def test_a_recipe_overrides_a_model_defined_by_its_training():
         load_config("tiny", {"train.corruption_aug": ["smoke-1"]})
 
 
+CURVE = "curve.steps, curve.seeds, curve.held_out and curve.pairs must be given and positive"
+
+
 @pytest.mark.parametrize("override,message", [
     ({"encoding.height": 0}, "encoding.height/width must be positive"),
     ({"encoding.width": 0}, "encoding.height/width must be positive"),
-    ({"encoding.fov_up": -24.9, "encoding.fov_down": -24.9}, "fov_up must be above"),
+    ({"encoding.fov_up": -24.9, "encoding.fov_down": -24.9},
+     "encoding.fov_up must be above encoding.fov_down"),
     ({"encoding.max_range": 0.0}, "encoding.max_range must be positive"),
     ({"encoding.normalization": "log"}, "encoding.normalization: inverse|linear"),
     ({"encoding.pointnet_sampling": "grid"}, "encoding.pointnet_sampling: random|fps"),
@@ -167,20 +171,21 @@ def test_a_recipe_overrides_a_model_defined_by_its_training():
     ({"train.val_fraction": -0.1}, r"train.val_fraction must be in \[0, 1\)"),
     ({"train.corruption_fraction": 0.0}, r"train.corruption_fraction must be in \(0, 1\]"),
     ({"train.corruption_fraction": 1.5}, r"train.corruption_fraction must be in \(0, 1\]"),
-    ({"data.frames": 1}, "data.frames must be at least 2"),
+    ({"data.frames": 1}, r"data.frames must be at least 2 \(a pair\)"),
     ({"data.train": ["05"]}, "data.train must be a subset of data.sequences"),
     ({"data.test": ["05"]}, "data.test must be a subset of data.sequences"),
     ({"eval.segment_lengths": [5.0, 0.0]}, "eval.segment_lengths must be positive"),
     ({"sensor.beams": 0}, "sensor.beams/azimuth_steps"),
     ({"sensor.azimuth_steps": 7}, "sensor.beams/azimuth_steps"),
-    ({"curve.steps": 0}, "curve.steps, curve.seeds, curve.held_out and curve.pairs"),
-    ({"curve.seeds": []}, "curve.steps, curve.seeds, curve.held_out and curve.pairs"),
-    ({"curve.held_out": []}, "curve.steps, curve.seeds, curve.held_out and curve.pairs"),
-    ({"curve.pairs": []}, "curve.steps, curve.seeds, curve.held_out and curve.pairs"),
-    ({"curve.pairs": [8, 0]}, "curve.steps, curve.seeds, curve.held_out and curve.pairs"),
-    ({"curve.held_out": ["04"]}, "curve.held_out and curve.train must not hold a test drive"),
-    ({"curve.train": ["10"]}, "curve.held_out and curve.train must not hold a test drive"),
-    ({"train.flownet_weights": "/no/such/flownets.pth"}, "train.flownet_weights: no such file"),
+    ({"curve.steps": 0}, CURVE),
+    ({"curve.seeds": []}, CURVE),
+    ({"curve.held_out": []}, CURVE),
+    ({"curve.pairs": []}, CURVE),
+    ({"curve.pairs": [8, 0]}, CURVE),
+    ({"curve.held_out": ["04"]}, r"curve.held_out and curve.train must not hold a test drive \(data.test\)"),
+    ({"curve.train": ["10"]}, r"curve.held_out and curve.train must not hold a test drive \(data.test\)"),
+    ({"train.flownet_weights": "/no/such/flownets.pth"},
+     "train.flownet_weights: no such file /no/such/flownets.pth"),
     ({"train.amp": 1}, r"override.train.amp: expected true/false, got 1"),
     ({"train.epochs": True}, r"override.train.epochs: expected a number, got True"),
     ({"train.betas": 0.9}, r"override.train.betas: expected a list, got 0.9"),
@@ -188,11 +193,14 @@ def test_a_recipe_overrides_a_model_defined_by_its_training():
     ({"encoding.normalization": 1}, r"override.encoding.normalization: expected text, got 1"),
     ({"train.dropout": [0.1]}, r"override.train.dropout: expected a number, got \[0.1\]"),
     ({"encoding": 3}, r"override.encoding: expected a mapping, got 3"),
-    ({"recipes": ["two_stream"]}, r"override.recipes: expected a mapping"),
-    ({"recipes": {"two_stream": 3}}, r"override.recipes.two_stream: expected a mapping of train"),
+    ({"recipes": ["two_stream"]}, r"override.recipes: expected a mapping, got \['two_stream'\]"),
+    ({"recipes": {"two_stream": 3}},
+     r"override.recipes.two_stream: expected a mapping of train settings, got 3"),
+    ({"data.synthetic_root": True}, r"override.data.synthetic_root: expected a number, got True"),
+    ({"data.synthetic_root": [1]}, r"override.data.synthetic_root: expected a number, got \[1\]"),
 ])
 def test_every_bad_setting_is_named(override, message):
-    with pytest.raises(ConfigError, match=message):
+    with pytest.raises(ConfigError, match=rf"^(profile 'tiny': )?{message}$"):
         load_config("tiny", override)
 
 
@@ -203,7 +211,9 @@ def test_every_bad_setting_is_named(override, message):
     {"train.lr": 1e-9}, {"train.dropout": 0.0}, {"train.dropout": 0.99}, {"train.dropout": None},
     {"train.val_fraction": 0.0}, {"train.corruption_fraction": 1.0}, {"data.frames": 2},
     {"sensor.beams": 1, "sensor.azimuth_steps": 8}, {"curve.steps": 1, "curve.pairs": [1]},
-    {"data.test": ["04"], "curve.held_out": ["10"]}, {"eval.segment_lengths": [0.5]}])
+    {"data.test": ["04"], "curve.held_out": ["10"]}, {"eval.segment_lengths": [0.5]},
+    {"data.train": ["00", "04", "10"]},  # every drive: a subset too
+    {"data.test": ["00", "04", "10"], "curve.train": [], "curve.held_out": ["01"]}])
 def test_the_edge_of_every_range_is_allowed(override):
     cfg = load_config("tiny", override)
     for key, value in override.items():
@@ -266,3 +276,27 @@ def test_parse_sequences_skips_empty_parts_and_names_bad_ones():
         parse_sequences("0a-03")
     assert parse_sequences("03-03") == ["03"]
     assert load_config("tiny", {"data.test": [4]}).data.test == ["04"]  # an override's numbers too
+
+
+def test_recipes_merge_per_model_and_the_settings_after_them_still_apply(tmp_path):
+    mine = tmp_path / "mine.yaml"
+    mine.write_text((Path(__file__).parents[1] / "pco" / "profiles" / "tiny.yaml").read_text()
+                    + "recipes:\n  two_stream: {epochs: 3}\n")
+    cfg = load_config(str(mine), {"recipes": {"two_stream": {"lr": 1e-3}}, "train": {"epochs": 4}})
+    assert cfg.recipes["two_stream"] == {"epochs": 3, "lr": 1e-3} and cfg.train.epochs == 4
+    mine.write_text("train:\n  epoch: 3\n")
+    with pytest.raises(ConfigError, match=r"^mine.yaml.train: unknown setting 'epoch' \(known: "
+                       r"epochs, batch_size, lr, "):
+        load_config(str(mine))
+    with pytest.raises(ConfigError, match=r"^run config.train: unknown setting 'epoch'"):
+        from pco.config import training_identity
+
+        training_identity({"train": {"epoch": 3}})
+    with pytest.raises(ConfigError, match=r"^profile 'huge': no file .*huge.yaml \(profiles: "
+                       r"tiny, quick, paper, or a .yaml path\)$"):
+        load_config("huge")
+    with pytest.raises(ConfigError, match=r"recipes.twostream: no such model \(known: deeppco, "
+                       r"translation_subnet, "):
+        load_config("tiny", {"recipes": {"twostream": {"epochs": 3}}})
+    with pytest.raises(ConfigError, match=r"^sequences: bad range '00-03-05'"):
+        parse_sequences("00-03-05")
