@@ -22,13 +22,14 @@ def test_the_validation_table_measures_each_model_against_the_mean_motion_floor(
     validation = {"mean_motion": [_val(0.20)],
                   "deeppco": [_val(0.15, 0.25, 0.08), _val(0.25, 0.45, 0.12)],
                   "two_stream": [_val(0.30)],
-                  "pointnet": [_val(0.22), _val(0.26)]}
+                  "pointnet": [_val(0.22), _val(0.26)], "mystery": [_val(0.1)]}
     df = report_tables.validation_table(validation, "DeepPCO, mean of 2 seeds")
     assert list(df.index) == ["Mean motion (training mean)", "DeepPCO", "DeepPCO, mean of 2 seeds",
-                              "Two-stream", "PointNet, mean of 2 seeds"]
+                              "Two-stream", "PointNet, mean of 2 seeds", "mystery"]
     vs = df["t_rel vs mean motion (%)"]
     # 100 (t_rel / 0.20 - 1): below the floor is negative
-    np.testing.assert_allclose(vs.to_numpy(dtype=float), [0.0, -25.0, 0.0, 50.0, 20.0], atol=1e-9)
+    np.testing.assert_allclose(vs.to_numpy(dtype=float), [0.0, -25.0, 0.0, 50.0, 20.0, -50.0],
+                               atol=1e-9)
     assert df.loc["DeepPCO", "val: t RMSE Euclidean (m)"] == 0.25  # the first seed
     assert df.loc["DeepPCO, mean of 2 seeds", "val: t RMSE Euclidean (m)"] == pytest.approx(0.35)
     assert df.loc["DeepPCO, mean of 2 seeds", "val: r_rel (deg)"] == pytest.approx(0.10)
@@ -49,12 +50,13 @@ def _truth_and_prediction():
 
 def test_the_halves_table_reads_the_forward_bias_from_the_forward_axis(monkeypatch):
     truth, pred = _truth_and_prediction()
-    monkeypatch.setattr("pco.experiments.relative_targets", lambda cfg, seq: truth)
-    monkeypatch.setattr(report_tables, "_coverage",
-                        lambda cfg, seq: np.array([0.5, 0.6, 0.7, 0.8, 0.9]))
     cfg = load_config("tiny", {"data.test": ["04"]})
+    monkeypatch.setattr("pco.experiments.relative_targets",
+                        lambda c, seq: truth if (c, seq) == (cfg, "04") else None)
+    monkeypatch.setattr(report_tables, "_coverage", lambda c, seq: np.array(
+        [0.5, 0.6, 0.7, 0.8, 0.9]) if (c, seq) == (cfg, "04") else None)
     df = report_tables.halves_table(cfg, {"04": {"poses": integrate(from_6dof(pred))}})
-    assert list(df.index) == ["04: first half", "04: second half"]
+    assert list(df.index) == ["04: first half", "04: second half"] and df.index.name == "DeepPCO on"
     first, second = df.loc["04: first half"], df.loc["04: second half"]
     # first half: errors (0.2, 0.3, 0), (0, -0.3, 0): RMS over 6 = sqrt(0.22 / 6)
     assert first["t_rel (m)"] == pytest.approx(np.sqrt(0.22 / 6))
@@ -68,11 +70,13 @@ def test_the_halves_table_reads_the_forward_bias_from_the_forward_axis(monkeypat
 
 def test_the_drives_table_gives_each_drive_its_split_motion_and_coverage(monkeypatch):
     motion = {"00": 1.5, "04": 0.5, "10": 1.0}
-    monkeypatch.setattr("pco.experiments.relative_targets",
-                        lambda cfg, seq: np.tile([motion[seq], 0.1, 0, 0, 0, 0], (3, 1)))
-    monkeypatch.setattr(report_tables, "_coverage",
-                        lambda cfg, seq: np.array([0.4, 0.8]) * (1 + (seq == "04")) / 2)
-    df = report_tables.drives_table(load_config("tiny"))
+    cfg = load_config("tiny")
+    monkeypatch.setattr("pco.experiments.relative_targets", lambda c, seq: np.tile(
+        [motion[seq], 0.1, 0, 0, 0, 0], (3, 1)) if c is cfg else None)
+    monkeypatch.setattr(report_tables, "_coverage", lambda c, seq: np.array(
+        [0.4, 0.8]) * (1 + (seq == "04")) / 2 if c is cfg else None)
+    df = report_tables.drives_table(cfg)
+    assert df.index.name == "sequence"
     assert list(df["split"]) == ["train", "test", "test"]
     assert list(df["forward motion (m/frame)"]) == [1.5, 0.5, 1.0]
     assert df.loc["04", "min pixels with a return (%)"] == pytest.approx(40.0)
@@ -271,22 +275,35 @@ def _metrics(t, spread=1.0):
 
 
 def test_write_tables_puts_each_run_in_its_row(tmp_path, monkeypatch):
-    monkeypatch.setattr(report_tables, "halves_table", lambda cfg, result: pd.DataFrame(
-        {"t_rel (m)": {"04: first half": result["04"]["t_rel_m"]}}))
-    monkeypatch.setattr(report_tables, "drives_table", lambda cfg: pd.DataFrame({"x": {"00": 1}}))
     cfg = load_config("tiny", {"data.test": ["04"]})
+    monkeypatch.setattr(report_tables, "halves_table", lambda c, result: pd.DataFrame(
+        {"t_rel (m)": {"04: first half": result["04"]["t_rel_m"]}}) if c is cfg else None)
+    monkeypatch.setattr(report_tables, "drives_table",
+                        lambda c: pd.DataFrame({"x": {"00": 1}}) if c is cfg else None)
     runs = {m: {"04": _metrics(t)} for m, t in (("two_stream", 0.3), ("resnet18", 0.31),
                                                 ("deepvo", 0.32), ("pointnet", 0.33),
                                                 ("pointgrid", 0.34))}
     results = {**runs, "deeppco": {"04": _metrics(0.2, spread=0.05)}}  # collapsed on 04
-    table2 = {"deeppco": [results["deeppco"], {"04": _metrics(0.4)}],
+    table2 = {"deeppco": [results["deeppco"], {"04": _metrics(0.4), "10": _metrics(0.1)}],
               "translation_subnet": [{"04": _metrics(0.5)}, {"04": _metrics(0.7)}],
               "flownet_subnet": [{"04": _metrics(0.6)}, {"04": _metrics(0.8)}],
               "deeppco_single_branch": [{"04": _metrics(0.9)}, {"04": _metrics(1.1)}]}
     tables = report_tables.write_tables(cfg, tmp_path, results, table2, {"04": _metrics(0.25)},
                                         {"04": _metrics(0.28, spread=0.0)},
                                         {"mean_motion": [_val(0.2)], "deeppco": [_val(0.1)]})
+    assert list(tables) == [
+        "table_i", "table_i_paper", "table_ii", "table_ii_paper", "table_iii", "table_iii_paper",
+        "kitti_metric", "kitti_metric_paper", "table_i_validation", "test_drive_halves", "drives",
+        "table_ii_runs_translation_subnet", "table_ii_runs_flownet_subnet"]
+    assert "DeepPCO" in tables["table_i_paper"].index and "LOAM" in tables["kitti_metric_paper"].index
+    assert list(tables["kitti_metric_paper"].columns) == [
+        "04: t_err (%)", "04: r_err (deg/100 m)", "04: r_err (deg/m)"]
+    assert "Translation sub-network only" in tables["table_ii_paper"].index
+    assert "Single branch FC" in tables["table_iii_paper"].index
+    assert list(tables["table_i_validation"].index) == [
+        "Mean motion (training mean)", "DeepPCO", "DeepPCO, mean of 2 seeds"]
     t1 = tables["table_i"]
+    assert not any(c.startswith("10:") for c in t1.columns)  # the test drives only
     assert list(t1.index) == ["Two-stream", "ResNet18", "DeepVO", "PointNet", "PointGrid",
                               "DeepPCO", "DeepPCO, mean of 2 seeds", "Mean motion (training mean)"]
     assert t1.loc["DeepPCO", "04: t_rel (m)"] == 0.2  # the first seed, as Table II's runs
@@ -322,11 +339,12 @@ def test_write_tables_puts_each_run_in_its_row(tmp_path, monkeypatch):
 
 def test_coverage_is_the_share_of_pixels_that_hold_a_return(monkeypatch):
     image = np.zeros((2, 2, 4), np.uint8)
-    image[0, 0, :3] = 7  # scan 0: 3 of 8 pixels
+    image[0, 0, :3] = 1  # scan 0: 3 of 8 pixels, the faintest return
     image[1] = 255
-    monkeypatch.setattr("pco.dataset.open_cache",
-                        lambda cfg, seq, enc: (image, {}) if (seq, enc) == ("04", "panoramic") else None)
-    np.testing.assert_allclose(report_tables._coverage(load_config("tiny"), "04"), [3 / 8, 1.0])
+    cfg = load_config("tiny")
+    monkeypatch.setattr("pco.dataset.open_cache", lambda c, seq, enc: (image, {}) if (
+        c, seq, enc) == (cfg, "04", "panoramic") else None)
+    np.testing.assert_allclose(report_tables._coverage(cfg, "04"), [3 / 8, 1.0])
 
 
 def test_an_evaluations_tables_give_a_row_per_drive_and_model_under_each_title():
