@@ -4,6 +4,8 @@ beyond section's findings, the README's results block."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -165,7 +167,8 @@ def test_the_beyond_section_writes_its_tables_and_findings(tmp_path, monkeypatch
 def report(tmp_path, monkeypatch):
     """A report folder with Table I (two models, hand-made readings), its validation table,
     a figure and a notebook; the README around an old results block."""
-    monkeypatch.setattr("pco.verdicts.summary", lambda folder: ["DeepPCO is ahead.", "It is not."])
+    monkeypatch.setattr("pco.verdicts.summary", lambda folder: ["DeepPCO is ahead.", "It is not."]
+                        if (folder / "REPORT.md").is_file() else None)
     out = tmp_path / "results"
     (out / "tables").mkdir(parents=True)
     (out / "figures").mkdir()
@@ -181,10 +184,16 @@ def report(tmp_path, monkeypatch):
                   "04: t mean per-axis RMSE (m)": [0.1, 0.22]},
                  index=pd.Index(["A", "B"], name="model")).to_csv(out / "tables" / "table_i.csv")
     readme = tmp_path / "README.md"
+    (tmp_path / "notebooks").mkdir()
+    (tmp_path / "notebooks" / "01.ipynb").write_text(json.dumps({"cells": [
+        {"cell_type": "markdown", "metadata": {}, "source": [f"B is {MARK}0.9{END}."]}]}))
     readme.write_text("# pco\n\nintro\n\n" + "\n".join(
         ["<!-- results: written by `python -m pco reproduce --publish` -->", "old numbers",
-         "<!-- results: end -->"]) + "\n\n## After\n")
+         "<!-- results: end -->"]) + f"\n\n## After\n\nA's t_rel: {MARK}0.9{END} m\n")
     return out, tmp_path / "docs" / "results", readme
+
+
+MARK, END = "<!-- number table_i.csv; A; 04: t_rel (m); .3f -->", "<!-- /number -->"
 
 
 def test_publish_rewrites_the_readme_block_and_twice_changes_nothing(report):
@@ -192,6 +201,7 @@ def test_publish_rewrites_the_readme_block_and_twice_changes_nothing(report):
 
     out, folder, readme = report
     (folder / "stale").mkdir(parents=True)
+    (folder.parent / f".{folder.name}.tmp" / "half").mkdir(parents=True)  # an interrupted run
     publish(out, folder, readme)
     first = readme.read_text()
     published = sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*"))
@@ -209,7 +219,10 @@ def test_publish_rewrites_the_readme_block_and_twice_changes_nothing(report):
         "Test drives (reported as they came, never used to decide):", "", "| test |", "",
         "Readings of t_rel in this table: the Euclidean RMSE is 1.70-1.80 times the pooled RMSE, "
         "the mean per-axis RMSE 1.00-1.10 times it (README, \"Which t_rel\").", "",
-        README_BLOCK[1], "", "## After", ""])
+        README_BLOCK[1], "", "## After", "", f"A's t_rel: {MARK}0.100{END} m", ""])
+    # the notebooks beside the README: their marked numbers from the published tables
+    notebook = json.loads((readme.parent / "notebooks" / "01.ipynb").read_text())
+    assert notebook["cells"][0]["source"] == [f"B is {MARK}0.100{END}."]
     publish(out, folder, readme)
     assert readme.read_text() == first
     assert sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*")) == published
@@ -220,8 +233,11 @@ def test_publish_needs_the_readmes_results_block(report):
 
     out, folder, readme = report
     readme.write_text("# pco\n\nno block here\n")
-    with pytest.raises(PublishError, match="README.md: no results block"):
+    with pytest.raises(PublishError) as error:
         publish(out, folder, readme)
+    assert str(error.value) == (f"{readme}: no results block (<!-- results: written by "
+                                "`python -m pco reproduce --publish` --> ... <!-- results: end -->)"
+                                " to rewrite")
     (out / "tables" / "notebook_times.md").write_text("| 01 | 3 s |\n")
     readme.write_text("<!-- results: written by `python -m pco reproduce --publish` -->\n"
                       "<!-- results: end -->")
@@ -361,3 +377,20 @@ def test_an_evaluations_tables_give_a_row_per_drive_and_model_under_each_title()
     assert rows[2:] == [["04", "ours", "0.1235", "0.5"], ["04", "theirs", "0.3", "0.25"],
                         ["10", "ours", "0.2", "nan"], ["10", "theirs", "nan", "nan"]]
     assert "speed (frames/s)" in speed.splitlines()[1]
+
+
+def test_table_i_marks_collapse_row_by_row_and_always_has_t_rel_and_r_rel(tmp_path):
+    from pco.tables import COLLAPSED, mark_collapsed, table_i, write_table
+
+    results = {"mean motion": {"04": {"t_rel_m": 0.2}},
+               "flat": {"04": {"t_rel_m": 0.3, "t_spread_ratio": 0.01},
+                        "10": {"t_rel_m": 0.3, "t_spread_ratio": 0.05}},
+               "edge": {"04": {"t_rel_m": 0.3, "t_spread_ratio": 0.1}},
+               "unknown": {"04": {"t_rel_m": 0.3}}}
+    df = mark_collapsed(table_i(results), results, 0.1, constant=("mean motion",))
+    assert df[COLLAPSED].to_dict() == {"mean motion": "-", "flat": "collapsed on 04, 10",
+                                       "edge": "no", "unknown": "no"}
+    assert list(table_i({"m": {"04": {"t_rmse_m": 1.0}}}).columns) == [
+        "04: t_rel (m)", "04: t RMSE Euclidean (m)", "04: r_rel (deg)"]
+    md, csv = write_table(pd.DataFrame({"x": [float("nan"), 0.5]}), tmp_path / "t")
+    assert md.read_text() == "|    |        x |\n|---:|---------:|\n|  0 | nan      |\n|  1 |   0.5000 |\n"
