@@ -173,7 +173,9 @@ def _data(cfg: Config, model_name: str, env: dist_.Env, sequences: list[str],
           split: Split | None, window: int | None, progress: bool | None) -> TrainingSets:
     """Data step: the dataset and its cache made by rank 0 (before training, never during
     it), then every rank's training and validation sets."""
-    dist_.run_on_rank0(prepare_data, cfg, model_name, sequences, progress)  # encode, then train
+    held_out = list(cfg.data.val) if split is None else []  # the default split reads them
+    dist_.run_on_rank0(prepare_data, cfg, model_name, [*sequences, *held_out],
+                       progress)  # encode, then train
     return training_sets(cfg, model_name, sequences, split, window)
 
 
@@ -197,11 +199,15 @@ def _model(cfg: Config, model_name: str, env: dist_.Env, data: TrainingSets,
 
 
 def _optimiser_and_schedule(s: _Training) -> None:
-    """Adam, the step schedule (halved every ``lr_step`` epochs) and, for float16, a scaler."""
+    """Adam, the schedule (``train.lr_schedule``: halved every ``lr_step`` epochs, Section
+    V-B, or a cosine to zero over the epochs) and, for float16, a scaler."""
     t = s.cfg.train
     s.optimizer = _adam(s.model, t, s.env.device)
-    s.scheduler = torch.optim.lr_scheduler.StepLR(s.optimizer, step_size=t.lr_step,
-                                                  gamma=t.lr_gamma)
+    if t.lr_schedule == "cosine":  # the last epochs at a small rate: the weights settle
+        s.scheduler = torch.optim.lr_scheduler.CosineAnnealingLR(s.optimizer, T_max=t.epochs)
+    else:
+        s.scheduler = torch.optim.lr_scheduler.StepLR(s.optimizer, step_size=t.lr_step,
+                                                      gamma=t.lr_gamma)
     s.scaler = torch.amp.GradScaler("cuda") if s.amp_dtype == torch.float16 else None
 
 

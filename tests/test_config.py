@@ -186,6 +186,18 @@ CURVE = "curve.steps, curve.seeds, curve.held_out and curve.pairs must be given 
     ({"curve.train": ["10"]}, r"curve.held_out and curve.train must not hold a test drive \(data.test\)"),
     ({"train.flownet_weights": "/no/such/flownets.pth"},
      "train.flownet_weights: no such file /no/such/flownets.pth"),
+    ({"train.lr_schedule": "linear"}, r"train.lr_schedule: step\|cosine"),
+    ({"train.yaw_aug": 180.5}, r"train.yaw_aug must be in \[0, 180\] degrees"),
+    ({"train.yaw_aug": -1.0}, r"train.yaw_aug must be in \[0, 180\] degrees"),
+    ({"train.skips": []}, "train.skips must be distinct integers >= 1"),
+    ({"train.skips": [0, 1]}, "train.skips must be distinct integers >= 1"),
+    ({"train.skips": [1, 1]}, "train.skips must be distinct integers >= 1"),
+    ({"train.skips": [1, 2.5]}, "train.skips must be distinct integers >= 1"),
+    ({"data.val": ["05"]}, "data.val must be a subset of data.sequences"),
+    ({"data.val": ["00"]}, r"data.val \(drives held out to choose on\) must share no drive with "
+                           "data.train or data.test"),
+    ({"data.val": ["04"]}, r"data.val \(drives held out to choose on\) must share no drive with "
+                           "data.train or data.test"),
     ({"train.amp": 1}, r"override.train.amp: expected true/false, got 1"),
     ({"train.epochs": True}, r"override.train.epochs: expected a number, got True"),
     ({"train.betas": 0.9}, r"override.train.betas: expected a list, got 0.9"),
@@ -213,6 +225,9 @@ def test_every_bad_setting_is_named(override, message):
     {"sensor.beams": 1, "sensor.azimuth_steps": 8}, {"curve.steps": 1, "curve.pairs": [1]},
     {"data.test": ["04"], "curve.held_out": ["10"]}, {"eval.segment_lengths": [0.5]},
     {"data.train": ["00", "04", "10"]},  # every drive: a subset too
+    {"train.lr_schedule": "cosine"}, {"train.yaw_aug": 0.0}, {"train.yaw_aug": 180.0},
+    {"train.skips": [1, 3]}, {"train.skips": [2]},
+    {"data.sequences": ["00", "04", "08", "10"], "data.val": ["08"]},
     {"data.test": ["00", "04", "10"], "curve.train": [], "curve.held_out": ["01"]}])
 def test_the_edge_of_every_range_is_allowed(override):
     cfg = load_config("tiny", override)
@@ -300,3 +315,10 @@ def test_recipes_merge_per_model_and_the_settings_after_them_still_apply(tmp_pat
         load_config("tiny", {"recipes": {"twostream": {"epochs": 3}}})
     with pytest.raises(ConfigError, match=r"^sequences: bad range '00-03-05'"):
         parse_sequences("00-03-05")
+
+
+def test_a_profile_validates_on_held_out_drives_or_tails():
+    assert load_config("tiny").validates  # tiny's tails
+    assert not load_config("tiny", {"train.val_fraction": 0.0}).validates
+    assert load_config("tiny", {"train.val_fraction": 0.0, "data.sequences": ["00", "04", "08", "10"],
+                                "data.val": ["08"]}).validates

@@ -215,7 +215,7 @@ def test_publish_rewrites_the_readme_block_and_twice_changes_nothing(report):
         f"From [`{report}`]({report}), the last quick reproduction. What it shows, in sentences "
         "built from its tables (`pco.verdicts`):", "",
         "- DeepPCO is ahead.", "- It is not.", "",
-        "Validation tails (what every choice was made on):", "", "| validation |", "",
+        "Validation tails (what the choices are judged on):", "", "| validation |", "",
         "Test drives (reported as they came, never used to decide):", "", "| test |", "",
         "Readings of t_rel in this table: the Euclidean RMSE is 1.70-1.80 times the pooled RMSE, "
         "the mean per-axis RMSE 1.00-1.10 times it (README, \"Which t_rel\").", "",
@@ -309,7 +309,8 @@ def test_write_tables_puts_each_run_in_its_row(tmp_path, monkeypatch):
                                         {"mean_motion": [_val(0.2)], "deeppco": [_val(0.1)]})
     assert list(tables) == [
         "table_i", "table_i_paper", "table_ii", "table_ii_paper", "table_iii", "table_iii_paper",
-        "kitti_metric", "kitti_metric_paper", "table_i_validation", "test_drive_halves", "drives",
+        "kitti_metric", "kitti_metric_paper", "claims", "table_i_validation", "test_drive_halves",
+        "drives",
         "table_ii_runs_translation_subnet", "table_ii_runs_flownet_subnet"]
     assert "DeepPCO" in tables["table_i_paper"].index and "LOAM" in tables["kitti_metric_paper"].index
     assert list(tables["kitti_metric_paper"].columns) == [
