@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import zlib
+
 import numpy as np
 import pytest
 
 from pco.config import SensorConfig
-from pco.corruptions import Corruption, CorruptionError, corrupt, ring_index
+from pco.corruptions import Corruption, CorruptionError, corrupt, parse, ring_index
 from pco.data.lidar import Lidar, beam_elevations, procedural_drive
 from pco.data.synthetic import DRIVES
 from pco.data.scene import build_world
@@ -47,18 +49,32 @@ def test_range_noise_keeps_each_rays_direction_and_has_the_asked_sigma(drive):
     np.testing.assert_array_equal(out[:, 3], scan[:, 3])  # reflectance untouched
 
 
-def test_fewer_beams_keep_whole_rings(drive):
-    scan = drive[0][0]
-    rings = ring_index(scan, SENSOR)
-    # the simulator's rays: each point's ring is the beam it was cast on
-    assert set(np.unique(rings)) <= set(range(64)) and len(np.unique(rings)) > 50
-    for kept in (32, 16):
-        out = corrupt(scan, "beams", kept, seed=0, sensor=SENSOR)
-        left = ring_index(out, SENSOR)
-        assert len(np.unique(left)) <= kept
-        for ring in np.unique(left):  # a kept ring keeps every one of its points
-            assert np.sum(left == ring) == np.sum(rings == ring)
+def _points_on_beams(sensor, per_beam=20, jitter=0.1, seed=0):
+    """``per_beam`` points on each beam at known elevations (up to ``jitter`` of its spacing
+    off), at random azimuths and ranges, and the beam (0 = top) each is on."""
+    rng = np.random.default_rng(seed)
+    elevations = beam_elevations(sensor)
+    spacing = np.abs(np.diff(elevations)).min()
+    beam = np.repeat(np.arange(len(elevations)), per_beam)
+    phi = np.radians(elevations[beam] + rng.uniform(-jitter, jitter, len(beam)) * spacing)
+    theta, r = rng.uniform(-np.pi, np.pi, len(beam)), rng.uniform(3, 60, len(beam))
+    xyz = np.c_[r * np.cos(phi) * np.cos(theta), r * np.cos(phi) * np.sin(theta), r * np.sin(phi)]
+    return np.c_[xyz, rng.uniform(0, 1, len(beam))].astype(np.float32), beam
+
+
+def test_ring_index_is_the_beam_each_point_was_cast_on():
+    points, beam = _points_on_beams(SENSOR, jitter=0.4)
+    np.testing.assert_array_equal(ring_index(points, SENSOR), beam)
     assert len(beam_elevations(SENSOR)) == 64
+
+
+def test_fewer_beams_keep_whole_rings_evenly_spread():
+    points, beam = _points_on_beams(SENSOR)
+    for kept, every in ((32, 2), (16, 4)):
+        out = corrupt(points, "beams", kept, seed=0, sensor=SENSOR)
+        # exactly the points of beams 0, every, 2 * every, ...: all of each kept ring
+        np.testing.assert_array_equal(out, points[beam % every == 0])
+    np.testing.assert_array_equal(corrupt(points, "beams", 64, seed=0, sensor=SENSOR), points)
 
 
 def test_fog_shortens_the_range_and_thins_far_returns_more(drive):
@@ -114,11 +130,12 @@ def test_a_bad_corruption_is_named(kind, level, message):
 
 def test_beams_and_motion_say_what_they_need(drive):
     scan = drive[0][0]
-    with pytest.raises(CorruptionError, match="sensor"):
+    with pytest.raises(CorruptionError, match=r"^corruption beams: needs the sensor \(its rings\)$"):
         corrupt(scan, "beams", 32, seed=0)
-    with pytest.raises(CorruptionError, match="motion"):
+    with pytest.raises(CorruptionError, match=r"^corruption motion: needs the frame's motion "
+                       r"\(a 4x4 pose\)$"):
         corrupt(scan, "motion", 1, seed=0)
-    with pytest.raises(CorruptionError, match="divide"):
+    with pytest.raises(CorruptionError, match=r"^beams 24: must divide the sensor's 64 rings$"):
         corrupt(scan, "beams", 24, seed=0, sensor=SENSOR)
 
 
@@ -143,3 +160,164 @@ def test_parse_reads_the_names_it_writes():
         assert parse(c.name) == c
     with pytest.raises(CorruptionError, match="kind-level"):
         parse("noise")
+
+
+class _Drive:
+    """A 3-scan drive: the same scan at every frame (so only the seed can differ), poses that
+    move 1-2 m forward and turn, frames numbered from 10 as a sliced KittiOdometry has them."""
+
+    sequence, Tr, frames = "05", np.eye(4), np.array([10, 11, 12])
+
+    def __init__(self, poses=True):
+        from pco.geometry import from_6dof, integrate
+
+        rng = np.random.default_rng(5)
+        self.scan = np.c_[rng.uniform(-20, 20, (400, 3)), rng.uniform(0, 1, 400)].astype(np.float32)
+        steps = from_6dof(np.array([[1.0, 0.2, 0, 0, 0, 0.1], [2.0, -0.3, 0.1, 0, 0.02, -0.2]]))
+        self.poses = integrate(steps) if poses else None
+
+    def __len__(self):
+        return 3
+
+    def __getitem__(self, i):
+        return self.scan
+
+
+def test_scan_seed_keys_the_sequence_and_the_frame():
+    from pco.corruptions import scan_seed
+
+    assert scan_seed("05", 3) == [5, 3, 7]
+    assert scan_seed("braking", 3) == [zlib.crc32(b"braking"), 3, 7]
+    assert scan_seed("05", 3) != scan_seed("05", 4) and scan_seed("05", 3) != scan_seed("06", 3)
+
+
+def test_a_corrupted_sequence_seeds_each_scan_by_its_frame():
+    from pco.corruptions import CorruptedSequence, scan_seed
+
+    base = _Drive()
+    seq = CorruptedSequence(base, Corruption("dropout", 0.5))
+    assert len(seq) == 3 and seq.sequence == "05" and seq.poses is base.poses
+    scans = [seq[i] for i in range(3)]
+    for i, frame in enumerate((10, 11, 12)):  # the file's frame number, not the index
+        np.testing.assert_array_equal(scans[i], corrupt(base.scan, "dropout", 0.5,
+                                                        seed=scan_seed("05", frame)))
+    # the same scan at every frame: a different pattern of lost returns each frame
+    assert len({tuple(map(tuple, s[:, :3])) for s in scans}) == 3
+    np.testing.assert_array_equal(seq[1], scans[1])  # and the same one read again
+
+
+def test_a_corrupted_sequence_distorts_each_scan_by_its_motion_to_the_next():
+    from pco.corruptions import CorruptedSequence, motion_distortion
+
+    base = _Drive()
+    seq = CorruptedSequence(base, Corruption("motion", 1))
+    p = base.poses
+    for i, (a, b) in enumerate(((0, 1), (1, 2), (1, 2))):  # the last scan: the motion before
+        forward = np.linalg.inv(p[a]) @ p[b]
+        np.testing.assert_allclose(seq[i], motion_distortion(base.scan, forward), atol=1e-5)
+        backward = motion_distortion(base.scan, np.linalg.inv(forward))
+        assert np.abs(seq[i][:, :3] - backward[:, :3]).max() > 0.3
+    with pytest.raises(CorruptionError, match="^sequence 05: motion distortion needs ground-truth "
+                       "poses$"):
+        CorruptedSequence(_Drive(poses=False), Corruption("motion", 1))
+    assert len(CorruptedSequence(_Drive(poses=False), Corruption("noise", 0.1))[0]) == 400
+
+
+@pytest.mark.parametrize("kind,level", [("noise", 0.0), ("dropout", 0.0), ("dropout", 0.99),
+                                        ("beams", 1), ("fog", 1e-3), ("fog", np.inf),
+                                        ("motion", 0), ("motion", 1)])
+def test_the_edge_of_every_levels_range_is_allowed(kind, level):
+    assert Corruption(kind, level).level == level
+
+
+def test_a_level_out_of_range_names_its_unit_and_the_studys_levels():
+    with pytest.raises(CorruptionError, match=r"^corruption beams: level 0 out of range \(rings; "
+                       r"the study uses \(64, 32, 16\)\)$"):
+        Corruption("beams", 0)
+    with pytest.raises(CorruptionError, match=r"corruption motion: level 0.5 out of range \(on;"):
+        Corruption("motion", 0.5)
+    with pytest.raises(CorruptionError, match=r"^corruption 'smoke': unknown \(known: noise, "
+                       r"dropout, beams, fog, motion\)$"):
+        parse("smoke-1")
+    with pytest.raises(CorruptionError, match=r"^corruption 'noise-x': expected kind-level, e.g. "
+                       r"noise-0.1 \(kinds: noise, dropout, beams, fog, motion\)$"):
+        parse("noise-x")
+    assert [Corruption(*c).name for c in (("noise", 0.1), ("fog", np.inf), ("beams", 16))] == \
+        ["noise-0.1", "fog-inf", "beams-16"]
+    with pytest.raises(CorruptionError, match=r"^scan: expected \(N, 3\+\) points, got shape \(5, 2\)$"):
+        corrupt(np.zeros((5, 2)), "noise", 0.1, seed=0)
+
+
+def test_range_noise_keeps_every_range_positive():
+    scan = np.array([[0.01, 0, 0, 0.5], [0, 0.02, 0, 0.5], [30.0, 0, 0, 0.5]] * 100, np.float32)
+    out = corrupt(scan, "noise", 1.0, seed=3)
+    r = np.linalg.norm(out[:, :3], axis=1)
+    assert r.min() == pytest.approx(1e-3, rel=1e-3) and (r > 1e-3 + 1e-6).any()
+    np.testing.assert_array_equal(corrupt(scan, "noise", 0.0, seed=3), scan)
+    np.testing.assert_array_equal(corrupt(scan, "fog", np.inf, seed=3), scan)
+
+
+def test_fog_drops_every_return_beyond_its_range():
+    scan = np.array([[10.0, 0, 0, 0], [0, 19.9, 0, 0], [0, 0, 20.1, 0], [25, 0, 0, 0]], np.float32)
+    kept = [len(corrupt(scan, "fog", 20.0, seed=[s, 1])) for s in range(2000)]
+    out = np.concatenate([corrupt(scan, "fog", 20.0, seed=[s, 1]) for s in range(300)])
+    assert np.linalg.norm(out[:, :3], axis=1).max() < 20.0
+    # survival exp(-10/20) = 0.61 and exp(-19.9/20) = 0.37: 0.98 returns of 4 a scan
+    assert np.mean(kept) == pytest.approx(np.exp(-0.5) + np.exp(-19.9 / 20), abs=0.05)
+
+
+def test_motion_distortion_of_a_straight_drive_moves_each_point_back_by_its_firing_time():
+    from pco.corruptions import motion_distortion
+    from pco.geometry import from_6dof
+
+    # ahead fires at the scan's pose, left a quarter frame earlier, behind half a frame
+    scan = np.array([[10.0, 0, 0, 0.3], [0, 10.0, 0, 0.3], [-10.0, 1e-9, 1.0, 0.3]], np.float32)
+    out = motion_distortion(scan, from_6dof(np.array([2.0, 0.4, 0, 0, 0, 0])))
+    np.testing.assert_allclose(out, [[10.0, 0, 0, 0.3], [0.5, 10.1, 0, 0.3], [-9.0, 0.2, 1.0, 0.3]],
+                               atol=1e-6)
+
+
+def test_beams_reach_the_sensor_through_apply_and_a_corrupted_sequence():
+    from pco.corruptions import CorruptedSequence
+
+    points, beam = _points_on_beams(SENSOR)
+
+    class Drive:  # no frame numbers: the index is the frame
+        sequence, poses, Tr = "04", None, None
+
+        def __len__(self):
+            return 2
+
+        def __getitem__(self, i):
+            return points
+
+    np.testing.assert_array_equal(Corruption("beams", 16).apply(points, seed=0, sensor=SENSOR),
+                                  points[beam % 4 == 0])
+    seq = CorruptedSequence(Drive(), Corruption("beams", 32), SENSOR)
+    np.testing.assert_array_equal(seq[1], points[beam % 2 == 0])
+    lost = CorruptedSequence(Drive(), Corruption("dropout", 0.5))
+    np.testing.assert_array_equal(lost[1], corrupt(points, "dropout", 0.5, seed=[4, 1, 7]))
+
+
+def test_three_columns_are_a_scan_and_a_negative_level_is_out_of_range():
+    xyz = np.random.default_rng(0).normal(0, 10, (50, 3))
+    assert corrupt(xyz, "noise", 0.1, seed=0).shape == (50, 3)
+    with pytest.raises(CorruptionError, match="corruption noise: level -0.1 out of range"):
+        parse("noise--0.1")
+
+
+def test_range_noise_is_centred_and_level_zero_leaves_even_the_nearest_point():
+    scan = np.c_[np.random.default_rng(1).normal(0, 20, (4000, 3)), np.ones(4000)]
+    r = np.linalg.norm(scan[:, :3], axis=1)
+    out = corrupt(scan, "noise", 0.2, seed=0)
+    assert abs(np.mean(np.linalg.norm(out[:, :3], axis=1) - r)) < 0.02  # no bias
+    near = np.array([[1e-4, 0, 0, 1.0], [5.0, 0, 0, 1.0]])
+    np.testing.assert_array_equal(corrupt(near, "noise", 0.0, seed=0), near)
+
+
+def test_fog_keeps_each_return_on_its_own_draw():
+    # 2000 returns at 10 m with a reflectance of 5 (not a coordinate), in fog of 20 m
+    scan = np.c_[np.full(2000, 10.0), np.zeros((2000, 2)), np.full(2000, 5.0)]
+    for seed in range(5):
+        kept = len(corrupt(scan, "fog", 20.0, seed=seed)) / 2000
+        assert abs(kept - np.exp(-0.5)) < 0.05, seed  # e^-1/2 of them, every time
