@@ -264,8 +264,7 @@ def _coerce(value: Any, current: Any, where: str) -> Any:
     if isinstance(current, list):
         if not isinstance(value, (list, tuple)):
             raise ConfigError(f"{where}: expected a list, got {value!r}")
-        # sequence numbers of the data section ("<file>.data.test": [4, 10]) as KITTI names them
-        sequences = where.split(".")[-2] == "data"
+        sequences = where.split(".")[-2] == "data"  # data.test: [4, 10] -> KITTI's "04", "10"
         return [f"{v:02d}" if isinstance(v, int) and sequences else v for v in value]
     if isinstance(current, str) and not isinstance(value, str):
         raise ConfigError(f"{where}: expected text, got {value!r}")
@@ -298,8 +297,7 @@ def _validate(cfg: Config) -> None:
         (set(d.test) <= set(d.sequences), "data.test must be a subset of data.sequences"),
         (set(d.val) <= set(d.sequences), "data.val must be a subset of data.sequences"),
         (not set(d.val) & (set(d.train) | set(d.test)),
-         "data.val (drives held out to choose on) must share no drive with data.train or "
-         "data.test"),
+         "data.val must share no drive with data.train or data.test"),
         (all(x > 0 for x in cfg.eval.segment_lengths), "eval.segment_lengths must be positive"),
         (cfg.sensor.beams >= 1 and cfg.sensor.azimuth_steps >= 8, "sensor.beams/azimuth_steps"),
         (cfg.curve.steps >= 1 and cfg.curve.seeds and cfg.curve.held_out

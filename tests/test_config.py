@@ -194,10 +194,8 @@ CURVE = "curve.steps, curve.seeds, curve.held_out and curve.pairs must be given 
     ({"train.skips": [1, 1]}, "train.skips must be distinct integers >= 1"),
     ({"train.skips": [1, 2.5]}, "train.skips must be distinct integers >= 1"),
     ({"data.val": ["05"]}, "data.val must be a subset of data.sequences"),
-    ({"data.val": ["00"]}, r"data.val \(drives held out to choose on\) must share no drive with "
-                           "data.train or data.test"),
-    ({"data.val": ["04"]}, r"data.val \(drives held out to choose on\) must share no drive with "
-                           "data.train or data.test"),
+    ({"data.val": ["00"]}, "data.val must share no drive with data.train or data.test"),
+    ({"data.val": ["04"]}, "data.val must share no drive with data.train or data.test"),
     ({"train.amp": 1}, r"override.train.amp: expected true/false, got 1"),
     ({"train.epochs": True}, r"override.train.epochs: expected a number, got True"),
     ({"train.betas": 0.9}, r"override.train.betas: expected a list, got 0.9"),
