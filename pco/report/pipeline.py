@@ -95,7 +95,7 @@ def reproduce(profile: str | None = None, kitti_root: str | None = None, fresh: 
         build_caches(cfg)
     with step(f"training {len(runs)} runs"):
         run_dirs = train_all(cfg, runs)
-    with step("evaluation: validation tails and test drives, KISS-ICP, mean-motion predictor"):
+    with step("evaluation: validation and test drives, KISS-ICP, mean-motion predictor"):
         scores = evaluate_all(cfg, runs, run_dirs)
     with step("beyond the paper: DeepPCO as KISS-ICP's guess (07), corruption curves (08)"):
         studies = run_studies(cfg, run_dirs)
