@@ -104,9 +104,11 @@ def table_ii_text(cfg) -> list[str]:
 
 
 def write_report(cfg, out: Path, tables: dict, minutes: float, device: str,
-                 beyond: dict | None = None, flownet: dict | None = None) -> Path:
+                 beyond: dict | None = None, flownet: dict | None = None,
+                 reused: tuple[int, int] = (0, 0)) -> Path:
     """REPORT.md: our tables beside the paper's, with what the run was; then notebooks 07
-    and 08 (``write_beyond``). ``flownet``: what FlowNetS started from -> the trainings."""
+    and 08 (``write_beyond``). ``flownet``: what FlowNetS started from -> the trainings;
+    ``reused``: (trainings reused from an earlier run, trainings), said beside the total."""
     from pco.evaluate import COLLAPSE_RATIO
 
     data = "real KITTI" if cfg.uses_real_kitti else "synthetic KITTI (simulated HDL-64E)"
@@ -116,7 +118,10 @@ def write_report(cfg, out: Path, tables: dict, minutes: float, device: str,
         f"Profile `{cfg.name}` on {data} at `{relative_path(cfg.data_root)}`; device {device}; "
         f"{cfg.encoding.height}x{cfg.encoding.width} panoramic images; networks at width "
         f"{cfg.model.width:g}; {cfg.train.epochs} epochs; seeds {cfg.train.seeds}; "
-        f"total {minutes:.1f} min. Generated {datetime.now():%Y-%m-%d %H:%M}.",
+        f"total {minutes:.1f} min"
+        + (f" (this command; {reused[0]} of {reused[1]} trainings, and what was cached with "
+           "them, reused from an earlier one)" if reused[0] else "")
+        + f". Generated {datetime.now():%Y-%m-%d %H:%M}.",
         "", *recipe_check_line(cfg),
         "Orientation errors in deg (see `pco/paper.py` for how the paper's unit is read). "
         "t_rel is the RMSE pooled over the frames and the three axes (the reading compared "

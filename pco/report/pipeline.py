@@ -105,8 +105,9 @@ def reproduce(profile: str | None = None, kitti_root: str | None = None, fresh: 
         with step("notebooks 01-08, executed headless"):
             run_notebooks(out, cfg.name, kitti_root)
     with step("REPORT.md"):
+        reused = sum(t.status == "reuse" for t in plan.trainings), len(plan.trainings)
         report = write_report(cfg, out, tables, step.elapsed() / 60, device_name, beyond,
-                              flownet_starts(cfg, run_dirs))
+                              flownet_starts(cfg, run_dirs), reused)
         link_latest(out)
     print(f"\nresults: {out} (also {results_root / 'latest'})\nreport:  {report}", flush=True)
     if publish_to:

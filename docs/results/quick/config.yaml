@@ -20,11 +20,12 @@ data:
   - '05'
   - '06'
   - '07'
-  - 08
-  - 09
   test:
   - '04'
   - '10'
+  val:
+  - 08
+  - 09
   frames: 200
   kitti_root: null
   synthetic_root: null
@@ -75,6 +76,7 @@ train:
   lr: 0.0003
   lr_step: 5
   lr_gamma: 0.5
+  lr_schedule: step
   betas:
   - 0.9
   - 0.999
@@ -82,6 +84,9 @@ train:
   dropout: 0.2
   reverse_aug: true
   mirror_aug: true
+  skips:
+  - 1
+  yaw_aug: 0.0
   val_fraction: 0.1
   standardize: true
   num_workers: 0
@@ -148,6 +153,23 @@ robustness:
   - 30.0
   motion:
   - 1
+curve:
+  held_out:
+  - 08
+  - 09
+  train: []
+  pairs:
+  - 200
+  - 400
+  - 800
+  - 1600
+  - 3200
+  seeds:
+  - 0
+  - 1
+  steps: 1600
+  report: docs/results/curve
+  notebook_trains: false
 recipes:
   two_stream:
     reverse_aug: false
