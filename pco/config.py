@@ -58,8 +58,7 @@ class DataConfig:
         default_factory=lambda: ["00", "01", "02", "03", "05", "06", "07", "08", "09"]
     )  # the paper's split (Section V-A)
     test: list[str] = field(default_factory=lambda: ["04", "10"])
-    # training drives held out whole, never trained on: they choose the best epoch and every
-    # recipe (pco.splits.validation_split); [] (the paper's split): the tails (train.val_fraction)
+    # training drives held out whole to choose on (splits.validation_split); []: the tails
     val: list[str] = field(default_factory=list)
     frames: int = 200  # frames per synthetic sequence (real KITTI: all of them)
     kitti_root: str | None = None  # real KITTI (PCO_KITTI_ROOT); None -> synthetic
@@ -130,21 +129,15 @@ class TrainConfig:
     lr: float = 1e-4  # Section V-B
     lr_step: int = 10  # halve the rate every 10 epochs (Section V-B)
     lr_gamma: float = 0.5
-    # "step": x lr_gamma every lr_step epochs (Section V-B); "cosine": from lr to zero over
-    # the epochs, stepped once per epoch (the suite's option)
-    lr_schedule: str = "step"
+    lr_schedule: str = "step"  # x lr_gamma every lr_step epochs (V-B), or "cosine" to zero
     betas: list[float] = field(default_factory=lambda: [0.9, 0.999])  # Adam (Section V-B)
     k: float = 100.0  # orientation weight of the loss, Eq. (6)
     # --- the suite's additions: off here (the paper), switched on by quick and tiny ---
     dropout: float | None = None  # FC heads; None: each model's own rate (the paper gives none)
     reverse_aug: bool = False  # add each pair reversed with the inverted pose
     mirror_aug: bool = False  # add each pair mirrored left-right (pco.augment)
-    # training pairs (i, i + k) for each k here, with their true relative pose (PairDataset);
-    # [1] is the paper's consecutive pairs; evaluation always scores consecutive scans
-    skips: list[int] = field(default_factory=lambda: [1])
-    # both scans of each pair turned about z by a random angle up to this (deg; 0: off), the
-    # target with them (pco.augment.YawRotated, panoramic models only)
-    yaw_aug: float = 0.0
+    skips: list[int] = field(default_factory=lambda: [1])  # training pairs (i, i+k) (PairDataset)
+    yaw_aug: float = 0.0  # deg: each pair turned about z by up to this (augment.YawRotated)
     val_fraction: float = 0.0  # held-out tail of each training drive; 0: keep the last epoch
     standardize: bool = False  # inputs standardized by two training-set scalars (PoseModel)
     num_workers: int = 0
@@ -271,8 +264,7 @@ def _coerce(value: Any, current: Any, where: str) -> Any:
     if isinstance(current, list):
         if not isinstance(value, (list, tuple)):
             raise ConfigError(f"{where}: expected a list, got {value!r}")
-        # sequence numbers of the data section ("<file>.data.test": [4, 10]) as KITTI names them
-        sequences = where.split(".")[-2] == "data"
+        sequences = where.split(".")[-2] == "data"  # data.test: [4, 10] -> KITTI's "04", "10"
         return [f"{v:02d}" if isinstance(v, int) and sequences else v for v in value]
     if isinstance(current, str) and not isinstance(value, str):
         raise ConfigError(f"{where}: expected text, got {value!r}")
@@ -305,8 +297,7 @@ def _validate(cfg: Config) -> None:
         (set(d.test) <= set(d.sequences), "data.test must be a subset of data.sequences"),
         (set(d.val) <= set(d.sequences), "data.val must be a subset of data.sequences"),
         (not set(d.val) & (set(d.train) | set(d.test)),
-         "data.val (drives held out to choose on) must share no drive with data.train or "
-         "data.test"),
+         "data.val must share no drive with data.train or data.test"),
         (all(x > 0 for x in cfg.eval.segment_lengths), "eval.segment_lengths must be positive"),
         (cfg.sensor.beams >= 1 and cfg.sensor.azimuth_steps >= 8, "sensor.beams/azimuth_steps"),
         (cfg.curve.steps >= 1 and cfg.curve.seeds and cfg.curve.held_out
