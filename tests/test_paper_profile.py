@@ -12,9 +12,9 @@ from pco.config import PROJECT_ROOT, for_model, load_config
 #: Section V-B as the paper profile must run it (the suite's additions off)
 SECTION_V_B = {
     "epochs": 30, "batch_size": 8, "lr": 1e-4, "lr_step": 10, "lr_gamma": 0.5,
-    "betas": [0.9, 0.999], "k": 100.0,
-    "dropout": None, "reverse_aug": False, "mirror_aug": False, "val_fraction": 0.0,
-    "standardize": False, "corruption_aug": [], "flownet_weights": None,
+    "lr_schedule": "step", "betas": [0.9, 0.999], "k": 100.0,
+    "dropout": None, "reverse_aug": False, "mirror_aug": False, "skips": [1], "yaw_aug": 0.0,
+    "val_fraction": 0.0, "standardize": False, "corruption_aug": [], "flownet_weights": None,
 }
 #: the paper profile's settings that are not Section V-B's and the README names
 BEYOND = {"amp": True, "seeds": [0, 1, 2, 3, 4], "num_workers": 4, "seed": 0,
@@ -25,6 +25,7 @@ def test_the_paper_profile_trains_section_v_b_and_only_the_named_additions():
     cfg = load_config("paper")
     assert cfg.train.__dict__ == {**SECTION_V_B, **BEYOND}
     assert cfg.model.width == 1.0 and cfg.recipes == {}
+    assert cfg.data.val == [] and len(cfg.data.train) == 9  # the paper's split, nothing held out
     assert (cfg.encoding.height, cfg.encoding.width) == (64, 1800)
     from pco import experiments as ex
 
