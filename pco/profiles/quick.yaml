@@ -1,14 +1,15 @@
 # quick (default): a laptop CPU; every table from one command (about an hour on 2 cores in float32, README "Speed").
 # DeepPCO's shared recipe was checked against frame-skip pairs, no reversal, a cosine schedule
 # and yaw rotations on the held-out drives 08 and 09 (README, "The training recipe") and kept;
-# the per-model recipes of the baselines were chosen on the validation tails and are provisional.
+# the baselines' per-model recipes below predate the held-out drives and are not yet justified
+# by them (provisional: to be compared on 08 and 09 with `python -m pco train --grid`).
 name: quick
 data:
   sequences: ["00", "01", "02", "03", "04", "05", "06", "07", "08", "09", "10"]
   train: ["00", "01", "02", "03", "05", "06", "07"]
-  # held out whole from every training: they pick each run's best epoch and every recipe
-  # below, on streets and speeds no network has seen (08 slow, 09 fast; README, "The
-  # training recipe"); the tails of the training drives share their streets and cannot
+  # held out whole from every training: they pick each run's best epoch and DeepPCO's
+  # recipe, on streets and speeds no network has seen (08 slow, 09 fast; README, "The
+  # training recipe"); the tails share the training drives' streets and cannot see that
   val: ["08", "09"]
   frames: 200                       # per synthetic sequence
 sensor:
