@@ -239,3 +239,33 @@ def test_yaw_turned_panorama_and_target_are_those_of_the_turned_scans():
     assert all(torch.equal(a[0], twin[i][0]) for i, a in enumerate(first))  # reproducible
     with pytest.raises(AugmentError, match="panoramic encoding only"):
         YawRotated(base, "pointnet", 30.0)
+
+
+def test_yaw_turns_stay_within_their_bound_and_the_batch_path_turns_alike():
+    from pco.augment import YawRotated
+
+    class Wide(torch.utils.data.Dataset):  # 360 columns: one column per degree
+        x = torch.arange(6 * 2 * 1 * 360, dtype=torch.float32).reshape(6, 2, 1, 360)
+        y = torch.zeros(6, 6)
+
+        def __len__(self):
+            return 6
+
+        def __getitem__(self, i):
+            return self.x[i], self.y[i]
+
+    shifts = []
+    ds = YawRotated(Wide(), "panoramic", max_deg=10.0, seed=3)
+    for _ in range(20):
+        for i in range(6):
+            x, _ = ds[i]
+            s = next(s for s in range(360) if torch.equal(torch.roll(Wide.x[i], -s, -1), x))
+            shifts.append(s if s <= 180 else s - 360)
+    assert max(abs(s) for s in shifts) <= 10 and len(set(shifts)) > 10  # within +-10 deg, varied
+    one, batch = YawRotated(Wide(), "panoramic", 10.0, 3), YawRotated(Wide(), "panoramic", 10.0, 3)
+    items = batch.__getitems__([4, 1, 4])  # index 4 drawn twice: its first and second turn
+    assert torch.equal(items[0][0], one[4][0]) and torch.equal(items[1][0], one[1][0])
+    assert torch.equal(items[2][0], one[4][0])
+    other = YawRotated(Wide(), "panoramic", 10.0, 4)  # another seed, other turns
+    assert any(not torch.equal(other[i][0], YawRotated(Wide(), "panoramic", 10.0, 3)[i][0])
+               for i in range(6))
