@@ -46,7 +46,7 @@ class Drive:
     @property
     def key(self) -> str:
         """A file-name-safe label."""
-        return f"{self.cfg.data_root.name}-{self.sequence}-skip{self.skip}"
+        return _key(self.cfg.data_root, self.sequence, self.skip)
 
     def scans(self) -> KittiOdometry:
         return KittiOdometry(self.cfg.data_root, self.sequence, frames=slice(None, None, self.skip))
@@ -72,6 +72,17 @@ def drives(cfg: Config, progress: bool = False) -> list[Drive]:
         scfg.data.kitti_root, scfg.data.synthetic_root = None, str(root)
         out.append(Drive(scenario, scfg, cfg.prior.scenario_sequence))
     return out
+
+
+def _key(root, sequence: str, skip: int) -> str:
+    return f"{Path(root).name}-{sequence}-skip{skip}"
+
+
+def drive_keys(cfg: Config) -> list[str]:
+    """The ``Drive.key`` of each of ``drives(cfg)``, in its order, simulating nothing."""
+    keys = [_key(cfg.data_root, seq, k) for seq in cfg.prior.sequences for k in cfg.prior.skips]
+    return keys + [_key(scenario_root(cfg, sc), cfg.prior.scenario_sequence, 1)
+                   for sc in cfg.prior.scenarios]
 
 
 def ordinal(k: int) -> str:

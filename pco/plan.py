@@ -7,12 +7,14 @@ exceeds the free space; ``--dry-run`` prints it and stops anyway::
     print(plan.first_screen())
     plan.check_disk()                  # PlanError naming the folder and both sizes
 
-Time (``pco.costs``): each planned model takes three optimizer steps on random tensors of
-its own input shape, in the trainer's precision and with its Adam
-(``pco.train.train_one_epoch``), after one untimed step; its epochs cost its training
-samples (augmented copies included) at that rate. Sample counts come from the frame
-counts, so no cache is needed. Validation,
-evaluation, data and notebooks are left out: an estimate, not a promise.
+Time: the trainings are timed here (``pco.costs``): each planned model takes a few
+optimizer steps on random tensors of its own input shape, in the trainer's precision and
+with its Adam (``pco.train.train_one_epoch``), after untimed warm-up steps; its epochs
+cost its training samples (augmented copies included) at that rate. Sample counts come
+from the frame counts, so no cache is needed. The other steps (``other_seconds``) count
+what they still have to do (scans to simulate and encode, KISS-ICP frames of the
+evaluation and of notebooks 07-08, notebooks) at the rates a quick reproduction measured
+on a 2-core CPU: an estimate, not a promise.
 
 Disk: the bytes of each scan (the simulated sensor's rays that return, 16 bytes a point),
 of each encoded scan, and of each run's weights (``best.pt`` and ``checkpoint.pt``; the
@@ -36,6 +38,14 @@ RETURN_FRACTION = 0.92
 POINT_BYTES = 16  # x, y, z, reflectance as float32 (KITTI's .bin)
 RESULTS_BYTES = 30 * 2**20  # REPORT.md, tables, figures and executed notebooks (measured: < 20 MB)
 ASK_SECONDS = 3600  # on a terminal, ask before a run estimated longer than this
+#: the steps the plan does not time, at the rates of a quick reproduction on a 2-core CPU
+#: (AMD EPYC, AVX2, float32: README "Speed"); a faster machine takes less
+SIMULATED_PER_S = 25.0  # scans, two simulator processes (2,200 scans in 89 s)
+ENCODED_PER_S = 160.0  # scans of one encoding or corruption (all of quick's in the run)
+ICP_FRAMES_PER_S = 8.0  # one KISS-ICP process with its own guess (8.2-9.3 measured)
+GUIDED_FRAMES_PER_S = 3.5  # ... from DeepPCO's guess (ICP iterates more: 3.4 measured)
+ICP_PROCESSES = 2  # the studies run two at a time (pco.baselines.icp.run_kiss_icp_jobs)
+NOTEBOOK_SECONDS = 15.0  # each of notebooks 01-08, its trainings done (120 s for eight)
 ASK_BYTES = 5 * 2**30  # ... or writing more than this
 
 
@@ -74,10 +84,17 @@ class Plan:
     free: int = 0  # bytes free where the files go
     where: Path = PROJECT_ROOT  # the folder whose disk holds data/, cache/, runs/
     scans_to_simulate: int = 0
+    other: dict[str, float] = field(default_factory=dict)  # step -> seconds (other_seconds)
 
     @property
     def seconds(self) -> float:
+        """The trainings' seconds (timed here)."""
         return sum(t.seconds for t in self.trainings)
+
+    @property
+    def total_seconds(self) -> float:
+        """The whole reproduction: the trainings and every other step."""
+        return self.seconds + sum(self.other.values())
 
     @property
     def bytes(self) -> int:
@@ -96,8 +113,8 @@ class Plan:
         """Why to ask before starting, one reason each: a long or large run, and the exact
         networks about to train FlowNetS from scratch where the paper starts from FlowNet."""
         reasons = []
-        if self.seconds > ASK_SECONDS or self.bytes > ASK_BYTES:
-            reasons.append(f"this run takes about {self.seconds / 3600:.1f} h and writes "
+        if self.total_seconds > ASK_SECONDS or self.bytes > ASK_BYTES:
+            reasons.append(f"this run takes about {self.total_seconds / 3600:.1f} h and writes "
                            f"{self.bytes / 2**30:.1f} GB")
         from pco.models import FROM_SCRATCH
 
@@ -132,8 +149,11 @@ class Plan:
                          f"{rate:>10}{t.seconds / 60:>9.1f}  {start:<11}{t.status}")
         todo = [t for t in self.trainings if t.status != "reuse"]
         lines += ["", f"time: about {self.seconds / 60:.0f} min for the {len(todo)} of "
-                  f"{len(self.trainings)} trainings not finished yet (timed here; data, "
-                  "caches, evaluation and notebooks come on top)"]
+                  f"{len(self.trainings)} trainings not finished yet (timed here)"]
+        if self.other:
+            lines.append(f"      about {self.total_seconds / 60:.0f} min in all, with "
+                         + ", ".join(f"{k} {v / 60:.1f}" for k, v in self.other.items())
+                         + " min (at a 2-core CPU's rates)")
         lines += self.flownet_lines()
         if self.scans_to_simulate:
             lines.append(f"data: {self.scans_to_simulate} scans to simulate first")
@@ -199,31 +219,24 @@ def scans_to_simulate(cfg: Config, frames: dict[str, int]) -> int:
                or frames[seq] < cfg.data.frames)
 
 
-def disk_estimate(cfg: Config, frames: dict[str, int], trainings: list[Training]
-                  ) -> tuple[dict[str, int], int]:
-    """({"data", "caches", "runs", "results"} -> bytes not yet on disk, headroom bytes):
-    the tables' data and caches, and those of notebooks 07 (scenario drives) and 08
-    (corrupted training drives of the augmented model, corrupted test drives)."""
+def missing_caches(cfg: Config, frames: dict[str, int], trainings: list[Training]
+                   ) -> list[tuple[str, str, object, int]]:
+    """(encoding, sequence, corruption or None, scans) of every encoded cache not on disk yet:
+    the tables', and those of notebooks 07 (scenario drives) and 08 (corrupted training
+    drives of the augmented model, corrupted test drives)."""
+    from pco.corruptions import parse
     from pco.dataset import cache_stem
     from pco.models import ENCODING
-
-    from pco.corruptions import parse
-    from pco.learned_prior import scenario_root
     from pco.robustness import levels
 
-    s = cfg.sensor
-    scan = s.beams * s.azimuth_steps * RETURN_FRACTION * POINT_BYTES
-    # the scenario drives of notebook 07 (simulated once, then kept)
-    scenarios = [sc for sc in cfg.prior.scenarios if not (
-        scenario_root(cfg, sc) / "sequences" / cfg.prior.scenario_sequence / "velodyne").is_dir()]
-    data = (scans_to_simulate(cfg, frames) + len(scenarios) * cfg.prior.scenario_frames) * scan
     wanted = [(encoding, seq, None) for encoding in sorted(set(ENCODING.values()))
               for seq in frames]
     for t in trainings:  # a corruption-augmented model's corrupted training drives
         for c in for_model(cfg, t.model).train.corruption_aug:
             wanted += [(ENCODING[t.model], seq, parse(c)) for seq in cfg.data.train]
     wanted += [("panoramic", seq, c) for c in levels(cfg) for seq in cfg.robustness.sequences]
-    caches = len(scenarios) * cfg.prior.scenario_frames * (_encoded_bytes(cfg, "panoramic") + 128)
+    out = [("panoramic", f"{sc} {cfg.prior.scenario_sequence}", None, cfg.prior.scenario_frames)
+           for sc in _scenarios_to_simulate(cfg)]
     for encoding, seq, corruption in dict.fromkeys(wanted):
         try:
             stem = cache_stem(cfg, encoding, seq, corruption)[0]
@@ -231,12 +244,74 @@ def disk_estimate(cfg: Config, frames: dict[str, int], trainings: list[Training]
                 continue
         except Exception:  # noqa: BLE001 - no data yet: nothing cached either
             pass
-        caches += frames[seq] * (_encoded_bytes(cfg, encoding) + 128)  # + poses (4x4 float64)
+        out.append((encoding, seq, corruption, frames[seq]))
+    return out
+
+
+def _scenarios_to_simulate(cfg: Config) -> list[str]:
+    """Notebook 07's scenario drives not simulated yet (simulated once, then kept)."""
+    from pco.learned_prior import scenario_root
+
+    return [sc for sc in cfg.prior.scenarios if not (
+        scenario_root(cfg, sc) / "sequences" / cfg.prior.scenario_sequence / "velodyne").is_dir()]
+
+
+def disk_estimate(cfg: Config, frames: dict[str, int], trainings: list[Training]
+                  ) -> tuple[dict[str, int], int]:
+    """({"data", "caches", "runs", "results"} -> bytes not yet on disk, headroom bytes):
+    the scans still to simulate (notebook 07's scenario drives included), the caches still
+    to encode (``missing_caches``) and the weights of the trainings still to run."""
+    s = cfg.sensor
+    scan = s.beams * s.azimuth_steps * RETURN_FRACTION * POINT_BYTES
+    scenarios = len(_scenarios_to_simulate(cfg)) * cfg.prior.scenario_frames
+    data = (scans_to_simulate(cfg, frames) + scenarios) * scan
+    caches = sum(n * (_encoded_bytes(cfg, encoding) + 128)  # + poses (4x4 float64)
+                 for encoding, _, _, n in missing_caches(cfg, frames, trainings))
     weights = [4 * t.parameters for t in trainings if t.status != "reuse"]
     runs = 2 * sum(weights)  # best.pt and the last weights in checkpoint.pt
     headroom = 2 * max(weights, default=0)  # Adam's two moments while a run trains
     return ({"data": int(data), "caches": int(caches), "runs": int(runs),
              "results": RESULTS_BYTES}, int(headroom))
+
+
+def icp_frames(cfg: Config, frames: dict[str, int], trainings: list[Training]
+               ) -> tuple[int, int]:
+    """(frames KISS-ICP registers from its own guess, from DeepPCO's) still to run: the
+    evaluation's test drives, notebook 08's corrupted drives, notebook 07's drives (all of
+    them unless DeepPCO's run is reused with its study kept)."""
+    import math
+
+    from pco import experiments as ex
+    from pco.learned_prior import drive_keys
+    from pco.robustness import icp_path, levels
+
+    own = sum(frames[s] for s in cfg.data.test if not ex.icp_poses_path(cfg, s, frames[s]).is_file())
+    for seq in cfg.robustness.sequences:
+        n = min(frames[seq], cfg.robustness.icp_frames or frames[seq])
+        own += n * sum(not icp_path(cfg, seq, n, name).is_file()
+                       for name in ["clean", *(c.name for c in levels(cfg))])
+    prior = [math.ceil(frames[seq] / k) for seq in cfg.prior.sequences for k in cfg.prior.skips]
+    prior += [cfg.prior.scenario_frames] * len(cfg.prior.scenarios)
+    first = next((t for t in trainings if t.model == "deeppco" and t.seed == cfg.train.seed), None)
+    if first is not None and first.status == "reuse":
+        run, _ = ex.run_status(cfg, "deeppco", cfg.train.seed)
+        kept = [(Path(run) / "prior" / f"{key}.json").is_file() for key in drive_keys(cfg)]
+        prior = [n for n, done in zip(prior, kept) if not done]
+    return own + sum(prior), sum(prior)
+
+
+def other_seconds(cfg: Config, frames: dict[str, int], trainings: list[Training]
+                  ) -> dict[str, float]:
+    """Seconds of the steps besides the trainings, at a 2-core CPU's rates (above): data,
+    caches, KISS-ICP (evaluation and notebooks 07-08), notebooks."""
+    scans = scans_to_simulate(cfg, frames) + len(_scenarios_to_simulate(cfg)) * cfg.prior.scenario_frames
+    encoded = sum(n for *_, n in missing_caches(cfg, frames, trainings))
+    own, guided = icp_frames(cfg, frames, trainings)
+    icp = (own / ICP_FRAMES_PER_S + guided / GUIDED_FRAMES_PER_S) / ICP_PROCESSES
+    from pco.report.notebooks import course_notebooks
+
+    return {"data": scans / SIMULATED_PER_S, "caches": encoded / ENCODED_PER_S,
+            "KISS-ICP": icp, "notebooks": len(course_notebooks(1, 8)) * NOTEBOOK_SECONDS}
 
 
 def free_space(path: Path) -> tuple[int, Path]:
@@ -273,4 +348,4 @@ def make_plan(cfg: Config, device, device_name: str | None = None, fresh: bool =
     disk, headroom = disk_estimate(cfg, frames, trainings)
     free, where = free_space(work_root())
     return Plan(cfg, device_name or str(device), trainings, disk, headroom, free, where,
-                missing)
+                missing, other_seconds(cfg, frames, trainings))

@@ -64,6 +64,13 @@ def icp_job(cfg: Config, sequence: str, corruption: Corruption | None) -> dict:
             "max_range": cfg.eval.icp_max_range}
 
 
+def icp_path(cfg: Config, sequence: str, frames: int, level: str) -> Path:
+    """Where KISS-ICP's scores of ``sequence``'s first ``frames`` scans at ``level`` (a
+    corruption's name, or "clean") are kept, beside every run's."""
+    return (cfg.runs_dir / "kiss-icp" / "robustness"
+            / f"{Path(cfg.data_root).name}-{sequence}-{frames}-{level}.json")
+
+
 def icp_metrics(cfg: Config, sequence: str, poses: np.ndarray, stats: dict) -> dict:
     """The same scores of a KISS-ICP trajectory, and its frames per second."""
     from pco.baselines.icp import evaluate_icp
@@ -100,19 +107,15 @@ def study(cfg: Config, runs: dict[str, Path], progress: bool = False) -> list[di
         data, n = data_mtime(cfg, [sequence]), frame_count(cfg, sequence)
         plan += [(sequence, n, c, "clean" if c is None else c.name, data) for c in corruptions]
 
-    def icp_file(sequence, n, name):
-        return (cfg.runs_dir / "kiss-icp" / "robustness"
-                / f"{Path(cfg.data_root).name}-{sequence}-{n}-{name}.json")
-
-    todo = [p for p in plan if not _fresh(icp_file(*p[:2], p[3]), p[4])]
+    todo = [p for p in plan if not _fresh(icp_path(cfg, *p[:2], p[3]), p[4])]
     done = run_kiss_icp_jobs([icp_job(cfg, seq, c) for seq, _, c, _, _ in todo],
                              progress=progress)
     for (seq, n, _, name, _), (poses, stats) in zip(todo, done):
-        write_json(icp_file(seq, n, name), icp_metrics(cfg, seq, poses, stats))
+        write_json(icp_path(cfg, seq, n, name), icp_metrics(cfg, seq, poses, stats))
 
     models, rows = {}, []
     for sequence, n, corruption, name, data in plan:
-        scores = {"kiss-icp": json.loads(icp_file(sequence, n, name).read_text())}
+        scores = {"kiss-icp": json.loads(icp_path(cfg, sequence, n, name).read_text())}
         for method, run in runs.items():
             path = Path(run) / "robustness" / f"{sequence}-{n}-{name}.json"
             if not _fresh(path, max((Path(run) / "best.pt").stat().st_mtime, data)):

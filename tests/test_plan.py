@@ -44,7 +44,13 @@ def test_the_first_screen_gives_each_training_and_the_total_in_minutes():
     assert row["deeppco"] == ["deeppco", "0", "10", "360", "float32", "2", "30.0", "-", "train"]
     assert row["two_stream"][-3:] == ["0.0", "-", "reuse"]
     assert row["pointnet"][-3:] == ["10.0", "scratch", "resume"]
-    assert "time: about 40 min for the 2 of 3 trainings not finished yet" in plan.first_screen()
+    assert "time: about 40 min for the 2 of 3 trainings not finished yet (timed here)" in lines
+    assert not any("in all" in line for line in lines)  # no other step estimated
+    plan.other = {"data": 90.0, "KISS-ICP": 510.0}
+    assert plan.total_seconds == 2400.0 + 600.0
+    after = plan.first_screen().splitlines()
+    assert after[after.index(lines[-2]) + 1] == (
+        "      about 50 min in all, with data 1.5, KISS-ICP 8.5 min (at a 2-core CPU's rates)")
     assert f"{FROM_SCRATCH}: pointnet 0" in lines
 
 
@@ -132,6 +138,37 @@ def test_the_disk_estimate_of_tiny_from_nothing(tmp_path, monkeypatch):
     # the study on the augmented model's drive: the 4 levels it shares are one cache each
     shared = load_config("tiny", {"robustness.sequences": ["00"]})
     assert disk_estimate(shared, frames, trainings)[0]["caches"] == disk["caches"] - 4 * panorama
+
+
+def test_the_other_steps_of_tiny_from_nothing_and_what_is_kept(tmp_path, monkeypatch):
+    """By hand: 3 drives of 30 scans and 3 scenario drives to simulate; KISS-ICP on the test
+    drives 04 and 10, on 10 clean and at 7 levels, and on notebook 07's drives (10 every 1st,
+    2nd, 3rd scan: 30 + 15 + 10, the 3 scenarios: 3 x 30) from both guesses."""
+    from pco import experiments
+    from pco import plan as plan_module
+    from pco.learned_prior import drive_keys
+    from pco.robustness import icp_path
+
+    monkeypatch.setenv("PCO_HOME", str(tmp_path))
+    cfg = load_config("tiny")
+    frames = {"00": 30, "04": 30, "10": 30}
+    trainings = [Training("deeppco", 0, 2, 10, "train"), Training("deeppco_augmented", 0, 2, 10, "train")]
+    assert plan_module.icp_frames(cfg, frames, trainings) == (60 + 8 * 30 + 145, 145)
+    other = plan_module.other_seconds(cfg, frames, trainings)
+    # 720 scans to encode: the scenarios, 3 drives x 3 encodings, 00 under 5 corruptions, 10 at 7
+    assert other == pytest.approx({"data": 180 / 25.0, "caches": 720 / 160.0,
+                                   "KISS-ICP": (445 / 8.0 + 145 / 3.5) / 2, "notebooks": 8 * 15.0})
+    # what is kept is not counted again: 04's poses, 10's fog level, the reused run's skip 2
+    for path in (experiments.icp_poses_path(cfg, "04", 30), icp_path(cfg, "10", 30, "fog-30")):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text("kept")
+    run = tmp_path / "runs" / "deeppco-run"
+    (run / "prior").mkdir(parents=True)
+    (run / "prior" / f"{drive_keys(cfg)[1]}.json").write_text("{}")
+    monkeypatch.setattr(experiments, "run_status", lambda c, m, s: (run, True))
+    assert plan_module.icp_frames(cfg, frames, trainings) == (445 - 30 - 30, 145)  # training
+    reused = [Training("deeppco", 0, 2, 10, "reuse")]
+    assert plan_module.icp_frames(cfg, frames, reused) == (445 - 30 - 30 - 15, 145 - 15)
 
 
 def test_a_plan_times_each_model_once_and_reuses_or_resumes_what_exists(tmp_path, monkeypatch):
@@ -227,8 +264,7 @@ def test_the_whole_first_screen(tmp_path, monkeypatch):
         "two_stream                  0      3       50   float32         -      0.0  -          reuse",
         "flownet_subnet              0      1       60   float32         1      1.0  pretrained train",
         "",
-        "time: about 55 min for the 3 of 4 trainings not finished yet (timed here; data, caches, "
-        "evaluation and notebooks come on top)",
+        "time: about 55 min for the 3 of 4 trainings not finished yet (timed here)",
         f"{FROM_SCRATCH}: deeppco 0, deeppco 1",
         f"{pretrained}: flownet_subnet 0",
         "data: 90 scans to simulate first"])

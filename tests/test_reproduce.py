@@ -123,6 +123,9 @@ def test_the_estimate_counts_only_the_trainings_not_finished_yet(plan, results, 
     again = make_plan(cfg, torch.device("cpu"))
     assert {t.status for t in again.trainings} == {"reuse"} and again.seconds == 0.0
     assert again.disk["data"] == again.disk["caches"] == again.disk["runs"] == 0
+    # every KISS-ICP run of the evaluation and the studies is found where they keep it
+    assert again.other["data"] == again.other["caches"] == again.other["KISS-ICP"] == 0
+    assert plan.other["KISS-ICP"] > 0 and again.other["notebooks"] > 0
 
 
 @pytest.mark.parametrize("model", ["deeppco", "two_stream", "deepvo", "pointnet"])
