@@ -120,6 +120,9 @@ class ModelConfig:
     # every network's channel counts times this (same layers, kernels and strides);
     # 1 is the paper's exact networks, the only width pretrained FlowNetS weights fit
     width: float = 1.0
+    # the Translation Sub-Network's layers (pco.models.deeppco.TRANSLATION_DESIGNS): "strided",
+    # the suite's six stride-2 convs, or "flownets", FlowNetS's ten encoder layers
+    translation: str = "strided"
 
 
 @dataclass
@@ -287,6 +290,7 @@ def _validate(cfg: Config) -> None:
         (t.dropout is None or (isinstance(t.dropout, (int, float)) and 0 <= t.dropout < 1),
          "train.dropout must be empty or in [0, 1)"),
         (cfg.model.width > 0, "model.width must be positive"),
+        (cfg.model.translation in ("strided", "flownets"), "model.translation: strided|flownets"),
         (0.0 <= t.val_fraction < 1.0, "train.val_fraction must be in [0, 1)"),
         (0.0 <= t.yaw_aug <= 180.0, "train.yaw_aug must be in [0, 180] degrees"),
         (bool(t.skips) and all(isinstance(k, int) and k >= 1 for k in t.skips)

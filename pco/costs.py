@@ -3,7 +3,8 @@
 Both the plan of a reproduction (``pco.plan``) and ``pco.experiments.trained_run``'s
 announcement ask these; neither asks the other. Sample counts come from the frame counts
 alone (no cache needed); the speed is the trainer's own step
-(``pco.train.train_one_epoch``) timed on random tensors of the model's input shape.
+(``pco.train.train_one_epoch``) timed on random tensors of the model's input shape, after
+``WARM_UP_STEPS`` untimed ones.
 """
 
 from __future__ import annotations
@@ -42,6 +43,10 @@ def training_samples(cfg: Config, model_name: str, frames: dict[str, int] | None
     return starts * (2 if t.reverse_aug else 1) * (2 if t.mirror_aug else 1)
 
 
+WARM_UP_STEPS = 4  # untimed optimizer steps before the timed ones
+TIMED_STEPS = 4
+
+
 def time_model(cfg: Config, model_name: str, device) -> tuple[float, str, int]:
     """(samples/s of the trainer's step, its precision, parameter count) on random tensors."""
     import torch
@@ -60,6 +65,9 @@ def time_model(cfg: Config, model_name: str, device) -> tuple[float, str, int]:
     opt = _adam(model, t, device)
     x = torch.rand(t.batch_size, *shape, device=device)
     y = torch.zeros(t.batch_size, *((window, 6) if window > 1 else (6,)), device=device)
-    train_one_epoch(model, [(x, y)], opt, **step)  # warm-up: kernels chosen, memory taken
-    rate = train_one_epoch(model, [(x, y)] * 3, opt, **step)["samples_per_s"]
+    # warm-up: kernels chosen, memory taken. After one step DeepPCO ran at 85 samples/s, at
+    # 174 over the next three and at 277-279 from then on (2-core CPU, float32), the rate
+    # of its epochs: timed after one step the plan said 2x the trainings' minutes
+    train_one_epoch(model, [(x, y)] * WARM_UP_STEPS, opt, **step)
+    rate = train_one_epoch(model, [(x, y)] * TIMED_STEPS, opt, **step)["samples_per_s"]
     return rate, precision_name(amp), n_parameters(model) + sum(b.numel() for b in model.buffers())

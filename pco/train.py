@@ -375,11 +375,15 @@ def input_statistics(dataset, n: int = 256) -> tuple[float, float]:
 
 
 def build_options(model_name: str, cfg: Config) -> dict:
-    """The options ``pco.models.build`` gets from the config: model.width for every model; train.dropout, when set, for those with dropout."""
+    """The options ``pco.models.build`` gets from the config: model.width for every model,
+    model.translation for those with a Translation Sub-Network; train.dropout, when set, for
+    those with dropout."""
     from pco.models import _REGISTRY  # the option names each model takes
 
     allowed = _REGISTRY[model_name][1] if model_name in _REGISTRY else ()
     options = {"width": cfg.model.width} if "width" in allowed else {}
+    if "translation" in allowed:
+        options["translation"] = cfg.model.translation
     if "dropout" in allowed and cfg.train.dropout is not None:
         options["dropout"] = cfg.train.dropout
     return options

@@ -362,3 +362,36 @@ def test_model_width_scales_every_layer_of_every_model_but_the_pose_outputs(name
         kept = f in (3, 6) or in_head
         assert q == (f if kept else max(1, round(f / 4))), (layer, f, q)
     assert sum(f not in (3, 6) and not in_head for _, f, in_head in full) >= 2
+
+
+def test_the_flownets_translation_design_is_flownets_ten_layers_on_the_pair():
+    from pco.models.flownet import FLOWNETS_LAYERS
+    from pco.train import build_options
+
+    strided = M.build("translation_subnet", (2, 16, 256), width=0.25)
+    flownets = M.build("translation_subnet", (2, 16, 256), width=0.25, translation="flownets")
+    encoder = M.FlowNetSEncoder(width=0.25)
+    assert [n for n, _ in strided.convs.named_children()] == [f"conv{i}" for i in range(1, 7)]
+    assert [n for n, _ in flownets.convs.named_children()] == [n for n, *_ in FLOWNETS_LAYERS]
+    for (name, ours), (_, theirs) in zip(flownets.convs.named_children(), encoder.named_children()):
+        a, b = ours[0], theirs[0]  # FlowNetS's layer, but conv1 takes the 2 depth images
+        assert (a.in_channels, a.out_channels) == (2 if name == "conv1" else b.in_channels,
+                                                   b.out_channels), name
+        assert (a.kernel_size, a.stride, a.padding) == (b.kernel_size, b.stride, b.padding), name
+        assert isinstance(ours[1], nn.LeakyReLU) and ours[1].negative_slope == 0.1
+    with torch.no_grad():
+        assert flownets(torch.zeros(3, 2, 16, 256)).shape == (3, 6)
+    assert M.n_parameters(flownets) > 3 * M.n_parameters(strided)
+    # the profile's setting reaches every model with a Translation Sub-Network, and only those
+    cfg = load_config("tiny", {"model.translation": "flownets"})
+    for name in ("deeppco", "translation_subnet", "deeppco_single_branch", "deeppco_augmented"):
+        model = M.build(name, (2, 16, 256), **build_options(name, cfg))
+        convs = (model.translation if hasattr(model, "translation") else model).convs
+        assert "conv6_1" in dict(convs.named_children()), name
+    assert "translation" not in build_options("flownet_subnet", cfg)
+    assert "translation" not in build_options("two_stream", cfg)
+    assert build_options("deeppco", load_config("tiny"))["translation"] == "strided"
+    with pytest.raises(M.ModelError, match="translation 'vgg': expected one of strided, flownets"):
+        M.build("deeppco", (2, 16, 256), translation="vgg")
+    with pytest.raises(Exception, match="model.translation: strided|flownets"):
+        load_config("tiny", {"model.translation": "vgg"})

@@ -34,12 +34,12 @@ def _single_branch(input_shape, **options):
 
 #: name -> (constructor, the options it takes)
 _REGISTRY: dict[str, tuple[Callable[..., PoseModel], tuple[str, ...]]] = {
-    "deeppco": (DeepPCO, ("dropout", "head", "width")),
-    "translation_subnet": (TranslationSubNet, ("dropout", "head", "width")),   # Table II
+    "deeppco": (DeepPCO, ("dropout", "head", "width", "translation")),
+    "translation_subnet": (TranslationSubNet, ("dropout", "head", "width", "translation")),
     "flownet_subnet": (FlowNetSubNet, ("dropout", "head", "width")),           # Table II
-    "deeppco_single_branch": (_single_branch, ("dropout", "width")),           # Table III
+    "deeppco_single_branch": (_single_branch, ("dropout", "width", "translation")),  # Table III
     # beyond the paper: DeepPCO trained on corrupted scans too (pco.config.MODEL_TRAINING)
-    "deeppco_augmented": (DeepPCO, ("dropout", "head", "width")),
+    "deeppco_augmented": (DeepPCO, ("dropout", "head", "width", "translation")),
     "two_stream": (TwoStream, ("dropout", "width")),                   # the baselines, Table I
     "resnet18": (ResNet18, ("width",)),
     "deepvo": (DeepVO, ("dropout", "hidden", "width")),
@@ -76,7 +76,8 @@ def build(name: str, input_shape: Sequence[int], flownet_weights: str | None = N
     """Model ``name`` for one sample of shape ``input_shape`` (no batch axis).
 
     ``options``: ``dropout`` (FC heads), ``head`` ("two_branch"/"single_branch"),
-    ``hidden`` (DeepVO's LSTM), ``width`` (every channel count times this, ``model.width``).
+    ``hidden`` (DeepVO's LSTM), ``width`` (every channel count times this, ``model.width``),
+    ``translation`` (the Translation Sub-Network's layer list, ``model.translation``).
     ``flownet_weights``: a FlowNetS checkpoint loaded
     into the model's FlowNet encoder (DeepPCO, its FlowNet sub-network, DeepVO).
     """

@@ -34,6 +34,14 @@ conv6       512 -> 256  3       2       a sixth stride-2 layer and fewer channel
 ``width`` (``model.width``) scales every channel count above but the 2 inputs, as it
 scales FlowNetS's: the same layers with fewer filters.
 
+``translation`` (``model.translation``) picks the layer list: ``"strided"``, the table
+above (the default, and the paper profile's), or ``"flownets"``, FlowNetS's ten encoder
+layers (conv1 ... conv6_1, ``pco.models.flownet.FLOWNETS_LAYERS``) on the 2-channel pair:
+also fully convolutional with Leaky ReLU, no batch norm and no pooling, so a reading of
+Section IV-A as fair as the table's. Held out whole from training, drives 08 and 09
+chose it for quick (README, "The training recipe"); it costs about as much as the FlowNet
+sub-network, so DeepPCO takes about twice the table's compute.
+
 Strides instead of pooling, because the paper found max pooling hurts; six
 stride-2 layers, like FlowNetS's six, so both sub-networks end on the same
 map size. The whole sub-network costs about a tenth of FlowNetS (0.6 vs
@@ -48,12 +56,18 @@ import torch
 from torch import nn
 
 from pco.models.base import ModelError, PoseModel, conv_leaky, conv_output_size, scaled
-from pco.models.flownet import FlowNetSEncoder
+from pco.models.flownet import FLOWNETS_LAYERS, FlowNetSEncoder
 from pco.models.heads import make_head
 
 #: (in, out, kernel, stride) of the Translation Sub-Network's convs (see the table above)
 TRANSLATION_LAYERS = ((2, 32, 5, 2), (32, 64, 3, 2), (64, 128, 3, 2), (128, 256, 3, 2),
                       (256, 512, 3, 2), (512, 256, 3, 2))
+#: ``model.translation`` -> the Translation Sub-Network's (name, in, out, kernel, stride)
+TRANSLATION_DESIGNS = {
+    "strided": tuple((f"conv{i + 1}", *spec) for i, spec in enumerate(TRANSLATION_LAYERS)),
+    "flownets": tuple((name, 2 if name == "conv1" else c_in, c_out, k, s)
+                      for name, c_in, c_out, k, s in FLOWNETS_LAYERS),
+}
 
 
 def _check_pair_shape(input_shape) -> tuple[int, int, int]:
@@ -67,14 +81,17 @@ class TranslationSubNet(PoseModel):
     """Fully convolutional trunk + two-branch head, 6-DoF output (Table II: alone)."""
 
     def __init__(self, input_shape, head: str = "two_branch", dropout: float = 0.5,
-                 width: float = 1.0):
+                 width: float = 1.0, translation: str = "strided"):
         super().__init__(_check_pair_shape(input_shape))
-        layers = [(c_in if i == 0 else scaled(c_in, width), scaled(c_out, width), k, s)
-                  for i, (c_in, c_out, k, s) in enumerate(TRANSLATION_LAYERS)]
+        if translation not in TRANSLATION_DESIGNS:
+            raise ModelError(f"translation '{translation}': expected one of "
+                             f"{', '.join(TRANSLATION_DESIGNS)}")
+        layers = [(name, c_in if i == 0 else scaled(c_in, width), scaled(c_out, width), k, s)
+                  for i, (name, c_in, c_out, k, s) in enumerate(TRANSLATION_DESIGNS[translation])]
         self.convs = nn.Sequential(OrderedDict(
-            (f"conv{i + 1}", conv_leaky(*spec)) for i, spec in enumerate(layers)))
+            (name, conv_leaky(*spec)) for name, *spec in layers))
         h, w = conv_output_size(self.convs, self.input_shape[1:])
-        self.head = make_head(head, layers[-1][1] * h * w, dropout)
+        self.head = make_head(head, layers[-1][2] * h * w, dropout)
 
     def head_outputs(self, x: torch.Tensor) -> torch.Tensor:
         return self.head(self.convs(x)).unsqueeze(0)
@@ -105,9 +122,9 @@ class DeepPCO(PoseModel):
     n_heads = 2
 
     def __init__(self, input_shape, head: str = "two_branch", dropout: float = 0.5,
-                 width: float = 1.0):
+                 width: float = 1.0, translation: str = "strided"):
         super().__init__(_check_pair_shape(input_shape))
-        self.translation = TranslationSubNet(input_shape, head, dropout, width)
+        self.translation = TranslationSubNet(input_shape, head, dropout, width, translation)
         self.flownet = FlowNetSubNet(input_shape, head, dropout, width)
 
     def head_outputs(self, x: torch.Tensor) -> torch.Tensor:

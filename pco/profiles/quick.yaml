@@ -1,6 +1,7 @@
 # quick (default): a laptop CPU; every table from one command (about an hour on 2 cores in float32, README "Speed").
-# DeepPCO's shared recipe was checked against frame-skip pairs, no reversal, a cosine schedule
-# and yaw rotations on the held-out drives 08 and 09 (README, "The training recipe") and kept;
+# DeepPCO's shared recipe was checked against frame-skip pairs, no reversal, a cosine schedule,
+# yaw rotations, fewer epochs and no mirroring on the held-out drives 08 and 09 (README, "The
+# training recipe") and kept; its Translation Sub-Network's layers were chosen there too;
 # the baselines' per-model recipes below predate the held-out drives and are not yet justified
 # by them (provisional: to be compared on 08 and 09 with `python -m pco train --grid`).
 name: quick
@@ -23,6 +24,10 @@ encoding:
   grid_points: 4
 model:
   width: 0.25                       # every channel count / 4: FlowNetS 32.3 M -> 6.6 M weights
+  # the Translation Sub-Network on FlowNetS's ten layers: held-out 08/09 t_rel 0.108 / 0.113 m
+  # (seeds 0 / 1, 30 % below the constant guess), the six strided convs 0.149 / 0.162 (README,
+  # "The training recipe"); DeepPCO then costs ~1.7x
+  translation: flownets
 train:
   epochs: 8                         # sized for 30 minutes with bfloat16; float32 takes twice (README)
   batch_size: 32                    # more samples/s on a CPU than the paper's 8
