@@ -62,7 +62,7 @@ def check_symmetric(grid_extent) -> None:
     e = np.asarray(grid_extent if grid_extent is not None else (), dtype=float)
     if e.shape != (6,) or not np.isclose(e[2], -e[3]):
         raise AugmentError(f"train.mirror_aug needs encoding.grid_extent symmetric in y "
-                           f"(y_min = -y_max), got {list(e)}; set train.mirror_aug: false")
+                           f"(y_min = -y_max), got {e.tolist()}; set train.mirror_aug: false")
 
 
 class Mirrored(Dataset):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 import torch
@@ -86,6 +88,9 @@ def test_mirrored_pointgrid_is_the_grid_of_the_mirrored_scan(k):
     assert np.allclose(ds.__getitems__([1])[0][0].numpy()[c:], mirrored, atol=1e-5)
     with pytest.raises(AugmentError, match="grid_extent symmetric in y"):
         mirror_input(pair, "pointgrid", (-8.0, 8.0, -4.0, 8.0, -1.0, 1.0))
+    with pytest.raises(AugmentError, match=re.escape(  # whole numbers read as metres
+            "(y_min = -y_max), got [-8.0, 8.0, -4.0, 8.0, -1.0, 1.0]; set train.mirror_aug")):
+        Mirrored(Grids(), "pointgrid", [-8, 8, -4, 8, -1, 1])
 
 
 class _Pairs(torch.utils.data.Dataset):
@@ -269,3 +274,82 @@ def test_yaw_turns_stay_within_their_bound_and_the_batch_path_turns_alike():
     other = YawRotated(Wide(), "panoramic", 10.0, 4)  # another seed, other turns
     assert any(not torch.equal(other[i][0], YawRotated(Wide(), "panoramic", 10.0, 3)[i][0])
                for i in range(6))
+
+
+class _Recording(_Pairs):
+    """``_Pairs`` whose batch path records the indices it was asked for."""
+
+    def __init__(self, n=5, width=3):
+        self.x = torch.arange(n * 2 * 2 * width, dtype=torch.float32).reshape(n, 2, 2, width)
+        self.y = torch.arange(n * 6, dtype=torch.float32).reshape(n, 6) / 10
+        self.asked = []
+
+    def __len__(self):
+        return len(self.x)
+
+    def __getitems__(self, idx):
+        self.asked.append(list(idx))
+        return [self[i] for i in idx]
+
+
+def test_yaw_turns_reach_exactly_their_bound():
+    from pco.augment import YawRotated
+
+    # 90 deg of 16 columns is 4 columns: every turn of -4..4 columns drawn, and none beyond
+    ds = YawRotated(_Recording(n=6, width=16), "panoramic", max_deg=90.0, seed=2)
+    shifts = set()
+    for _ in range(30):
+        for i in range(6):
+            x, _ = ds[i]
+            s = next(s for s in range(16) if torch.equal(torch.roll(ds.dataset.x[i], -s, -1), x))
+            shifts.add(s if s <= 8 else s - 16)
+    assert shifts == set(range(-4, 5))
+    plain = YawRotated(_Recording(n=6, width=16), "panoramic", 90.0)
+    seeded = YawRotated(_Recording(n=6, width=16), "panoramic", 90.0, seed=0)
+    assert all(torch.equal(plain[i][0], seeded[i][0]) for i in range(6))  # the default seed: 0
+
+
+def test_yaw_and_corruption_mix_gather_through_the_wrapped_batch_path():
+    from pco.augment import CorruptionMix, YawRotated
+
+    base = _Recording(n=5, width=8)
+    turned = YawRotated(base, "panoramic", max_deg=180.0, seed=1)
+    batch = turned.__getitems__([4, 1, -1])
+    assert base.asked == [[4, 1, 4]]  # one gather, negative indices wrapped
+    one = YawRotated(_Recording(n=5, width=8), "panoramic", max_deg=180.0, seed=1)
+    expected = [one[4], one[1], one[4]]  # index 4's first and second turn
+    for (x, y), (ex, ey) in zip(batch, expected):
+        assert torch.equal(x, ex) and torch.equal(y, ey)
+
+    clean, recorded = _Tagged(40, 0), _Recording(n=40, width=3)
+    mix = CorruptionMix(clean, [recorded, _Tagged(40, 2)], 0.6, seed=1)
+    order = [31, 4, 17, 4, 0, 39, 22, 9, 13]
+    items = mix.__getitems__(order)
+    from_recorded = [i for i in order if mix.version[i] == 1]
+    assert len(from_recorded) >= 2 and recorded.asked == [from_recorded]  # one gather
+    for (x, _), i in zip(items, order):
+        if mix.version[i] == 1:
+            assert torch.equal(x, recorded.x[i])
+
+
+def test_yaw_target_turns_every_skip_of_an_item_alike_and_keeps_the_dtype():
+    from pco.augment import yaw_target
+
+    rng = np.random.default_rng(5)
+    y = torch.tensor(rng.normal(0, 0.3, (2, 3, 6)), dtype=torch.float32)  # (B, K skips, 6)
+    angle = np.array([0.4, -1.1])
+    got = yaw_target(y, angle)
+    assert got.shape == (2, 3, 6) and got.dtype == torch.float32
+    for k in range(3):
+        assert torch.allclose(got[:, k], yaw_target(y[:, k], angle), atol=1e-6)
+    assert not torch.allclose(got[0], yaw_target(y[0], angle[1:]), atol=1e-3)  # its own turn
+
+
+def test_mirroring_keeps_the_inputs_dtype():
+    y = torch.tensor([[1.0, 2.0, 3.0, 0.25, 0.5, 0.75]], dtype=torch.bfloat16)
+    out = mirror_target(y)
+    assert out.dtype == torch.bfloat16
+    assert out.tolist() == [[1.0, -2.0, 3.0, -0.25, 0.5, -0.75]]
+    x = torch.tensor([[2.0, 4.0, -1.0]], dtype=torch.bfloat16)
+    mirrored = mirror_input(x, "pointnet")
+    assert mirrored.dtype == torch.bfloat16 and mirrored.tolist() == [[2.0, -4.0, -1.0]]

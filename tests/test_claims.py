@@ -112,6 +112,8 @@ def test_the_readme_reads_the_same_sentences_back_from_the_report_table(tmp_path
     table = claims.claims_table(results, table2(), ["04", "10"])
     write_table(table, tmp_path / "claims")
     lines = claims_lines(tmp_path / "claims.csv")
-    assert lines[2:5] == [f"- {s}" for s in claims.sentences(table)]
+    assert lines == ["The paper's three claims on these runs (`pco.claims`, the report's section):",
+                     "", *[f"- {s}" for s in claims.sentences(table)], ""]
+    assert len(lines) == 6  # a heading, a blank line, one sentence per claim, a blank line
     assert "04 t_rel" in "".join(lines)  # the drive read back as text, not the number 4
     assert claims_lines(tmp_path / "missing.csv") == []

@@ -61,6 +61,12 @@ def test_recipe_errors_name_the_model_or_setting():
         load_config("tiny", {"recipes": {"two_stream": {"epoch": 3}}})
     with pytest.raises(ConfigError, match=r"model.width must be positive"):
         load_config("tiny", {"model.width": 0})
+    from pco.config import for_model
+
+    cfg = load_config("tiny")
+    cfg.recipes = {"two_stream": {"epoch": 3}}  # set after loading: for_model names it too
+    with pytest.raises(ConfigError, match=r"^recipes.two_stream: unknown setting 'epoch'"):
+        for_model(cfg, "two_stream")
 
 
 def test_environment_selects_profile_and_real_kitti(monkeypatch, tmp_path):
@@ -196,6 +202,9 @@ CURVE = "curve.steps, curve.seeds, curve.held_out and curve.pairs must be given 
     ({"data.val": ["05"]}, "data.val must be a subset of data.sequences"),
     ({"data.val": ["00"]}, "data.val must share no drive with data.train or data.test"),
     ({"data.val": ["04"]}, "data.val must share no drive with data.train or data.test"),
+    ({"data.val": ["00", "04", "10"]},  # every drive: a subset, but not a held-out one
+     "data.val must share no drive with data.train or data.test"),
+    ({"model.width": 0}, "model.width must be positive"),
     ({"train.amp": 1}, r"override.train.amp: expected true/false, got 1"),
     ({"train.epochs": True}, r"override.train.epochs: expected a number, got True"),
     ({"train.betas": 0.9}, r"override.train.betas: expected a list, got 0.9"),
@@ -255,6 +264,8 @@ def test_a_profile_file_names_itself_and_reads_sequence_numbers(tmp_path):
     assert cfg.data.test == ["04", "10"] and cfg.train.seeds == [0, 1, 2, 3, 4]  # no "0"-padding
     mine.write_text("name: other\n" + mine.read_text())
     assert load_config(str(mine)).name == "other"
+    mine.write_text("name: 2026\n" + mine.read_text().split("\n", 1)[1])
+    assert load_config(str(mine)).name == "2026"  # a number names it too
     mine.write_text("- a list\n")
     with pytest.raises(ConfigError, match=r"mine.yml: expected a mapping at the top level"):
         load_config(str(mine))

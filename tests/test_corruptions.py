@@ -321,3 +321,14 @@ def test_fog_keeps_each_return_on_its_own_draw():
     for seed in range(5):
         kept = len(corrupt(scan, "fog", 20.0, seed=seed)) / 2000
         assert abs(kept - np.exp(-0.5)) < 0.05, seed  # e^-1/2 of them, every time
+
+
+def test_fog_reaches_exactly_its_range_and_reads_no_reflectance_as_distance():
+    # 2000 returns at exactly 20 m (12, 16, 0) and 2000 at 19 m, both with a reflectance of 7
+    # (as a coordinate it would put the 19 m returns at 20.2 m, beyond the fog's range)
+    at = np.tile([12.0, 16.0, 0.0, 7.0], (2000, 1))
+    near = np.tile([19.0, 0.0, 0.0, 7.0], (2000, 1))
+    out = corrupt(np.r_[at, near], "fog", 20.0, seed=2)
+    ranges = np.linalg.norm(out[:, :3], axis=1)
+    assert np.sum(ranges == 20.0) / 2000 == pytest.approx(np.exp(-1.0), abs=0.04)
+    assert np.sum(ranges == 19.0) / 2000 == pytest.approx(np.exp(-0.95), abs=0.04)

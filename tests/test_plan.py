@@ -280,3 +280,21 @@ def test_what_is_on_disk_already_is_not_counted_again(tmp_path, monkeypatch):
     assert disk["caches"] == (2 * panorama + 3 * (panorama + pointnet + grid) - pointnet
                               + 6 * panorama)  # 7 levels of 10, one cached
     assert disk["runs"] == 0 and headroom == 0  # nothing to train
+
+
+def test_a_models_recipe_sets_its_epochs_in_the_plan(tmp_path, monkeypatch):
+    from pco import plan as plan_module
+
+    cfg = load_config("tiny", {"train.epochs": 3, "recipes": {"two_stream": {"epochs": 7}}})
+    monkeypatch.setenv("PCO_HOME", str(tmp_path))
+    monkeypatch.setattr(plan_module, "frame_counts", lambda c: {"00": 30, "04": 30, "10": 30})
+    monkeypatch.setattr(plan_module, "scans_to_simulate", lambda c, f: 90)  # nothing to reuse
+    monkeypatch.setattr(plan_module, "time_model", lambda c, model, device: (5.0, "float32", 10))
+    monkeypatch.setattr(plan_module, "training_samples", lambda c, model, f: 50)
+    monkeypatch.setattr(plan_module, "disk_estimate", lambda c, f, t: ({"runs": 1}, 0))
+    plan = plan_module.make_plan(cfg, "cpu")
+    epochs = {t.model: t.epochs for t in plan.trainings}
+    assert epochs["two_stream"] == 7 and plan.trainings[0].model == "deeppco"
+    assert {e for m, e in epochs.items() if m != "two_stream"} == {3}
+    two_stream = next(t for t in plan.trainings if t.model == "two_stream")
+    assert two_stream.seconds == 50 * 7 / 5.0

@@ -71,16 +71,16 @@ def test_the_halves_table_reads_the_forward_bias_from_the_forward_axis(monkeypat
 
 
 def test_the_drives_table_gives_each_drive_its_split_motion_and_coverage(monkeypatch):
-    motion = {"00": 1.5, "04": 0.5, "10": 1.0}
-    cfg = load_config("tiny")
+    motion = {"00": 1.5, "04": 0.5, "08": 2.0, "10": 1.0}
+    cfg = load_config("tiny", {"data.sequences": ["00", "04", "08", "10"], "data.val": ["08"]})
     monkeypatch.setattr("pco.experiments.relative_targets", lambda c, seq: np.tile(
         [motion[seq], 0.1, 0, 0, 0, 0], (3, 1)) if c is cfg else None)
     monkeypatch.setattr(report_tables, "_coverage", lambda c, seq: np.array(
         [0.4, 0.8]) * (1 + (seq == "04")) / 2 if c is cfg else None)
     df = report_tables.drives_table(cfg)
     assert df.index.name == "sequence"
-    assert list(df["split"]) == ["train", "test", "test"]
-    assert list(df["forward motion (m/frame)"]) == [1.5, 0.5, 1.0]
+    assert list(df["split"]) == ["train", "test", "held out", "test"]
+    assert list(df["forward motion (m/frame)"]) == [1.5, 0.5, 2.0, 1.0]
     assert df.loc["04", "min pixels with a return (%)"] == pytest.approx(40.0)
     assert df.loc["00", "mean pixels with a return (%)"] == pytest.approx(30.0)
 
@@ -124,8 +124,9 @@ def test_the_beyond_section_writes_its_tables_and_findings(tmp_path, monkeypatch
     prior += [{**r, "drive": r["drive"].replace("10", "04", 1)} for r in prior]  # drive 04 too
     robust = [{**r, "unit": "m", "fps": 3.0} for r in robustness_rows(
         "fog", {"deeppco": {np.inf: 0.1, 50.0: 0.3}, "kiss-icp": {np.inf: 0.1, 50.0: 0.123456}})]
-    trajectories = {name: {} for name in ("10, every scan", "10, every 2nd scan", "braking",
-                                          "turns", "featureless", "10, every 3rd scan")}
+    # the last four drives, once every scan's drive is left out
+    trajectories = {name: {} for name in ("10, every 2nd scan", "braking", "turns",
+                                          "featureless", "10, every scan", "10, every 3rd scan")}
     cfg = load_config("tiny", {"prior.sequences": ["04", "10"]})
     out = beyond.write_beyond(cfg, out_dir, prior, trajectories, robust)
     prior_line = ("With scans dropped from drive {}, KISS-ICP from its constant-velocity guess "
@@ -153,7 +154,8 @@ def test_the_beyond_section_writes_its_tables_and_findings(tmp_path, monkeypatch
         "figures/beyond/prior_trajectories.png", "figures/beyond/corruption_fog.png"]
     assert [fig for fig, _ in saved] == [name for name, _ in drawn]
     # each figure from its rows; the last four drives that drop scans on the trajectories
-    assert [a[0] is prior for name, a in drawn if name == "plot_error_vs_skip"] == [True, True]
+    assert [(a[0] is prior, a[1]) for name, a in drawn if name == "plot_error_vs_skip"] == [
+        (True, "04"), (True, "10")]
     assert drawn[2] == ("plot_prior_trajectories", (trajectories, [
         "braking", "turns", "featureless", "10, every 3rd scan"]))
     assert drawn[3][0] == "plot_corruption_curves" and drawn[3][1][1] == "fog"
@@ -161,6 +163,13 @@ def test_the_beyond_section_writes_its_tables_and_findings(tmp_path, monkeypatch
     assert set(out["tables"]) == {"prior", "robustness"}
     assert out["figures"] == sorted((out_dir / "figures" / "beyond").glob("*.png"))
     assert len(out["figures"]) == 4
+    # rows without a unit or a speed (no column to drop) are written as they are
+    bare = beyond.write_beyond(cfg, out_dir / "bare", prior, trajectories, robustness_rows(
+        "fog", {"deeppco": {np.inf: 0.1, 50.0: 0.3}}))
+    assert pd.read_csv(out_dir / "bare" / "tables" / "robustness.csv").to_dict("list") == {
+        "kind": ["fog", "fog"], "level": [np.inf, 50.0], "method": ["deeppco"] * 2,
+        "sequence": [4, 4], "t_rel_m": [0.1, 0.3]}
+    assert list(bare["tables"]["robustness"].columns) == list(table.columns)
 
 
 @pytest.fixture
@@ -299,8 +308,11 @@ def test_write_tables_puts_each_run_in_its_row(tmp_path, monkeypatch):
     runs = {m: {"04": _metrics(t)} for m, t in (("two_stream", 0.3), ("resnet18", 0.31),
                                                 ("deepvo", 0.32), ("pointnet", 0.33),
                                                 ("pointgrid", 0.34))}
+    runs["my_net"] = {"04": _metrics(0.35)}  # no display name: its own
     results = {**runs, "deeppco": {"04": _metrics(0.2, spread=0.05)}}  # collapsed on 04
-    table2 = {"deeppco": [results["deeppco"], {"04": _metrics(0.4), "10": _metrics(0.1)}],
+    # both seeds also scored on drive 10, not a test drive here: the mean leaves it out
+    table2 = {"deeppco": [{**results["deeppco"], "10": _metrics(0.3)},
+                          {"04": _metrics(0.4), "10": _metrics(0.1)}],
               "translation_subnet": [{"04": _metrics(0.5)}, {"04": _metrics(0.7)}],
               "flownet_subnet": [{"04": _metrics(0.6)}, {"04": _metrics(0.8)}],
               "deeppco_single_branch": [{"04": _metrics(0.9)}, {"04": _metrics(1.1)}]}
@@ -322,7 +334,9 @@ def test_write_tables_puts_each_run_in_its_row(tmp_path, monkeypatch):
     t1 = tables["table_i"]
     assert not any(c.startswith("10:") for c in t1.columns)  # the test drives only
     assert list(t1.index) == ["Two-stream", "ResNet18", "DeepVO", "PointNet", "PointGrid",
-                              "DeepPCO", "DeepPCO, mean of 2 seeds", "Mean motion (training mean)"]
+                              "my_net", "DeepPCO", "DeepPCO, mean of 2 seeds",
+                              "Mean motion (training mean)"]
+    assert t1.loc["my_net", "04: t_rel (m)"] == 0.35
     assert t1.loc["DeepPCO", "04: t_rel (m)"] == 0.2  # the first seed, as Table II's runs
     assert t1.loc["DeepPCO, mean of 2 seeds", "04: t_rel (m)"] == pytest.approx(0.3)
     assert t1.loc["DeepPCO, mean of 2 seeds", "04: t RMSE Euclidean (m)"] == pytest.approx(0.6)
@@ -378,6 +392,8 @@ def test_an_evaluations_tables_give_a_row_per_drive_and_model_under_each_title()
     assert rows[2:] == [["04", "ours", "0.1235", "0.5"], ["04", "theirs", "0.3", "0.25"],
                         ["10", "ours", "0.2", "nan"], ["10", "theirs", "nan", "nan"]]
     assert "speed (frames/s)" in speed.splitlines()[1]
+    # a metric no row has is NaN in every row, printed as such (not left blank)
+    assert [line.split("|")[-2].strip() for line in speed.splitlines()[3:]] == ["nan"] * 4
 
 
 def test_table_i_marks_collapse_row_by_row_and_always_has_t_rel_and_r_rel(tmp_path):
@@ -395,3 +411,38 @@ def test_table_i_marks_collapse_row_by_row_and_always_has_t_rel_and_r_rel(tmp_pa
         "04: t_rel (m)", "04: t RMSE Euclidean (m)", "04: r_rel (deg)"]
     md, csv = write_table(pd.DataFrame({"x": [float("nan"), 0.5]}), tmp_path / "t")
     assert md.read_text() == "|    |        x |\n|---:|---------:|\n|  0 | nan      |\n|  1 |   0.5000 |\n"
+
+
+def test_the_validation_heading_names_the_held_out_drives_of_the_published_run(tmp_path):
+    from pco.report.publishing import validation_heading
+
+    config = tmp_path / "config.yaml"
+    assert validation_heading(tmp_path) == "Validation tails"  # no config.yaml
+    for text in ("", "name: tiny\n", "data:\n  test: ['04']\n", "data:\n  val: []\n"):
+        config.write_text(text)
+        assert validation_heading(tmp_path) == "Validation tails", text
+    config.write_text("data:\n  val: ['08', '09']\n")
+    assert validation_heading(tmp_path) == "Held-out drives 08 and 09"
+    config.write_text("data:\n  val: ['08']\n")
+    assert validation_heading(tmp_path) == "Held-out drives 08"
+
+
+def test_the_readme_block_says_the_claims_and_the_held_out_drives(report):
+    from pco.claims import sentences
+    from pco.report.publishing import publish
+
+    out, folder, readme = report
+    (out / "config.yaml").write_text("name: quick\ndata:\n  val: ['08', '09']\n")
+    claims = pd.DataFrame({"claim": [1, 2, 3], "drive": ["04"] * 3,
+                           "metric": ["t_rel (m)"] * 3,
+                           "verdict": ["holds", "does not hold", "cannot tell"]})
+    claims.to_csv(out / "tables" / "claims.csv", index=False)
+    publish(out, folder, readme)
+    text = readme.read_text()
+    said = sentences(claims.set_index(["claim", "drive", "metric"]))
+    assert said[0].startswith("Claim 1, DeepPCO is the best of Table I's six networks: holds")
+    assert "\n".join(["- It is not.", "",
+                      "The paper's three claims on these runs (`pco.claims`, the report's "
+                      "section):", "", *[f"- {s}" for s in said], "",
+                      "Held-out drives 08 and 09 (what the choices are judged on):", "",
+                      "| validation |"]) in text

@@ -88,3 +88,13 @@ def test_a_step_exactly_at_the_threshold_is_no_failure():
     est = gt.copy()
     est[3:, 1, 3] += 0.5  # step 2 exactly 0.5 m to the side
     assert failures(gt, est, max_t_m=0.5) == 0 and failures(gt, est, max_t_m=0.4999) == 1
+
+
+def test_a_turn_exactly_at_the_threshold_is_no_failure():
+    gt = integrate(from_6dof(np.tile([1.0, 0, 0, 0, 0, 0], (5, 1))))
+    est = gt.copy()
+    est[3:] = est[3:] @ from_6dof(np.array([0, 0, 0, 0, 0, np.radians(2.5)]))  # step 2 turned
+    _, r = frame_errors(gt, est)
+    assert r[2] == pytest.approx(2.5) and np.count_nonzero(r) == 1
+    assert failures(gt, est, max_r_deg=r[2]) == 0  # exactly at it: no failure
+    assert failures(gt, est, max_r_deg=np.nextafter(r[2], 0)) == 1

@@ -359,6 +359,10 @@ def test_growth_is_each_level_over_the_clean_one_mean_or_per_drive():
     assert robustness.breaking_level(rows, "beams") == {"a": 16}
     assert robustness.breaking_level(rows, "beams", factor=1.2) == {"a": 32}
     assert robustness.breaking_level(rows, "beams", sequence="04", factor=2.0) == {"a": 32}
+    # on r_rel (0.1, 0.15, 0.3 on 04) it breaks later than on t_rel
+    turned = [{**r, "r_rel_deg": {64: 0.1, 32: 0.15, 16: 0.3}[r["level"]]} for r in rows]
+    assert robustness.breaking_level(turned, "beams", sequence="04", metric="r_rel_deg") == {
+        "a": 16}
     noise = robustness_rows("noise", {"a": {0.0: 0.1, 0.3: 0.3, 0.1: 0.15}})
     assert robustness.ordered_levels(noise, "noise") == [0.0, 0.1, 0.3]
 
@@ -387,9 +391,10 @@ def test_kiss_icps_scores_are_on_the_studys_frames(monkeypatch):
         def __init__(self, root, sequence, frames=None):
             assert root == cfg.data_root
             opened[sequence] = frames
+            self.n = {"04": 50, "10": 20}[sequence]
 
         def __len__(self):
-            return 50
+            return self.n
 
     def evaluate(kitti, poses, lengths):
         assert isinstance(kitti, Drive) and poses == "poses"
@@ -404,6 +409,8 @@ def test_kiss_icps_scores_are_on_the_studys_frames(monkeypatch):
     assert scores == {"t_rel_m": 0.5, "r_rel_deg": 0.25, "t_err_pct": 2.0,
                       "r_err_deg_per_100m": 1.0, "fps": 12.5}
     assert opened["04"] == slice(0, 30)
+    robustness.icp_metrics(cfg, "10", "poses", {"frames_per_s": 12.5})
+    assert opened["10"] == slice(0, 20)  # a drive shorter than icp_frames: all its scans
 
 
 def test_a_drive_reads_every_skip_th_scan(monkeypatch):

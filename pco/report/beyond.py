@@ -22,7 +22,6 @@ def write_beyond(cfg, out: Path, prior_rows: list[dict], trajectories: dict,
               "robustness": pd.DataFrame(robustness_rows).drop(columns=["unit", "fps"],
                                                                errors="ignore").round(4)}
     for name, df in tables.items():
-        (out / "tables").mkdir(parents=True, exist_ok=True)
         atomic_text(out / "tables" / f"{name}.csv", df.to_csv(index=False))
         atomic_text(out / "tables" / f"{name}.md", df.to_markdown(index=False, floatfmt=".4f"))
     figures = out / "figures" / "beyond"
