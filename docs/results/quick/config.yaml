@@ -70,6 +70,7 @@ encoding:
   - 3.0
 model:
   width: 0.25
+  translation: flownets
 train:
   epochs: 8
   batch_size: 32
