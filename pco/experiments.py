@@ -394,23 +394,18 @@ def mean_motion_results(cfg: Config, sequences=None) -> dict:
     return results
 
 
-def icp_poses_path(cfg: Config, sequence: str, frames: int) -> Path:
-    """Where KISS-ICP's poses of a whole test drive (``frames`` scans) are kept."""
-    return cfg.runs_dir / "kiss-icp" / f"{cfg.data_root.name}-{sequence}-{frames}.txt"
-
-
 def icp_results(cfg: Config, sequences=None, progress: bool = False) -> dict:
     """KISS-ICP on the test sequences (in place of the paper's LOAM), same metrics; cached.
 
     Its raw poses (first = I) are kept in ``runs/kiss-icp/`` so a rerun only evaluates.
     """
-    from pco.baselines.icp import evaluate_icp, run_kiss_icp
+    from pco.baselines.icp import evaluate_icp, poses_path, run_kiss_icp
     from pco.data.kitti import read_poses, write_poses
 
     results = {}
     for seq in sequences or cfg.data.test:
         kitti = KittiOdometry(cfg.data_root, seq)
-        cached = icp_poses_path(cfg, seq, len(kitti))
+        cached = poses_path(cfg, seq, len(kitti))
         fresh = not cached.is_file() or cached.stat().st_mtime < kitti.files[-1].stat().st_mtime
         stats = {"frames_per_s": float("nan")}
         if fresh:

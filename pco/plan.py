@@ -282,10 +282,11 @@ def icp_frames(cfg: Config, frames: dict[str, int], trainings: list[Training]
     import math
 
     from pco import experiments as ex
+    from pco.baselines.icp import poses_path
     from pco.learned_prior import drive_keys
     from pco.robustness import icp_path, levels
 
-    own = sum(frames[s] for s in cfg.data.test if not ex.icp_poses_path(cfg, s, frames[s]).is_file())
+    own = sum(frames[s] for s in cfg.data.test if not poses_path(cfg, s, frames[s]).is_file())
     for seq in cfg.robustness.sequences:
         n = min(frames[seq], cfg.robustness.icp_frames or frames[seq])
         own += n * sum(not icp_path(cfg, seq, n, name).is_file()

@@ -146,6 +146,7 @@ def test_the_other_steps_of_tiny_from_nothing_and_what_is_kept(tmp_path, monkeyp
     2nd, 3rd scan: 30 + 15 + 10, the 3 scenarios: 3 x 30) from both guesses."""
     from pco import experiments
     from pco import plan as plan_module
+    from pco.baselines.icp import poses_path
     from pco.learned_prior import drive_keys
     from pco.robustness import icp_path
 
@@ -159,7 +160,7 @@ def test_the_other_steps_of_tiny_from_nothing_and_what_is_kept(tmp_path, monkeyp
     assert other == pytest.approx({"data": 180 / 25.0, "caches": 720 / 160.0,
                                    "KISS-ICP": (445 / 8.0 + 145 / 3.5) / 2, "notebooks": 8 * 15.0})
     # what is kept is not counted again: 04's poses, 10's fog level, the reused run's skip 2
-    for path in (experiments.icp_poses_path(cfg, "04", 30), icp_path(cfg, "10", 30, "fog-30")):
+    for path in (poses_path(cfg, "04", 30), icp_path(cfg, "10", 30, "fog-30")):
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text("kept")
     run = tmp_path / "runs" / "deeppco-run"

@@ -158,6 +158,11 @@ def evaluate_icp(sequence: KittiOdometry, poses: np.ndarray | None = None,
     return out
 
 
+def poses_path(cfg, sequence: str, frames: int):
+    """Where the evaluation keeps KISS-ICP's poses of a whole test drive (``frames`` scans)."""
+    return cfg.runs_dir / "kiss-icp" / f"{cfg.data_root.name}-{sequence}-{frames}.txt"
+
+
 def _icp_job(job: dict) -> tuple[np.ndarray, dict]:
     """Worker: read the job's scans (corrupted if asked) and run KISS-ICP on one core."""
     from pco.corruptions import CorruptedSequence
