@@ -117,12 +117,8 @@ class EncodingConfig:
 
 @dataclass
 class ModelConfig:
-    # every network's channel counts times this (same layers, kernels and strides);
-    # 1 is the paper's exact networks, the only width pretrained FlowNetS weights fit
-    width: float = 1.0
-    # the Translation Sub-Network's layers (pco.models.deeppco.TRANSLATION_DESIGNS): "strided",
-    # the suite's six stride-2 convs, or "flownets", FlowNetS's ten encoder layers
-    translation: str = "strided"
+    width: float = 1.0  # channel counts x this (same layers); 1: the paper's, FlowNetS weights fit
+    translation: str = "strided"  # Translation Sub-Network: "strided" | "flownets" (models.deeppco)
 
 
 @dataclass
