@@ -397,23 +397,17 @@ def mean_motion_results(cfg: Config, sequences=None) -> dict:
 def icp_results(cfg: Config, sequences=None, progress: bool = False) -> dict:
     """KISS-ICP on the test sequences (in place of the paper's LOAM), same metrics; cached.
 
-    Its raw poses (first = I) are kept in ``runs/kiss-icp/`` so a rerun only evaluates.
+    Its raw poses (first = I) are kept in ``runs/kiss-icp/`` (``poses_path``) so a rerun,
+    and the studies' runs of the same scans, only evaluate; the drives run two at a time.
     """
-    from pco.baselines.icp import evaluate_icp, poses_path, run_kiss_icp
-    from pco.data.kitti import read_poses, write_poses
+    from pco.baselines.icp import evaluate_icp, icp_job, run_kiss_icp_jobs
 
+    sequences = list(sequences or cfg.data.test)
+    drives = [KittiOdometry(cfg.data_root, seq) for seq in sequences]
+    done = run_kiss_icp_jobs([icp_job(cfg, seq, len(k)) for seq, k in zip(sequences, drives)],
+                             progress=progress)
     results = {}
-    for seq in sequences or cfg.data.test:
-        kitti = KittiOdometry(cfg.data_root, seq)
-        cached = poses_path(cfg, seq, len(kitti))
-        fresh = not cached.is_file() or cached.stat().st_mtime < kitti.files[-1].stat().st_mtime
-        stats = {"frames_per_s": float("nan")}
-        if fresh:
-            poses = run_kiss_icp(kitti, voxel_size=cfg.eval.icp_voxel_size,
-                                 max_range=cfg.eval.icp_max_range, progress=progress, stats=stats)
-            write_poses(cached, poses)
-        else:
-            poses = read_poses(cached)
+    for seq, kitti, (poses, stats) in zip(sequences, drives, done):
         results[seq] = evaluate_icp(kitti, poses=poses, lengths=cfg.eval.segment_lengths)
         results[seq]["frames_per_s"] = stats["frames_per_s"]
     return results

@@ -117,11 +117,14 @@ def deeppco_motions(model, drive: Drive) -> tuple[np.ndarray, float]:
 
 def icp_jobs(cfg: Config, drive: Drive, motions: np.ndarray) -> list[dict]:
     """The two KISS-ICP runs of a drive (``run_kiss_icp_jobs``): its own constant-velocity
-    guess, and DeepPCO's ``motions`` as the guess."""
-    job = {"root": str(drive.cfg.data_root), "sequence": drive.sequence,
-           "frames": slice(None, None, drive.skip), "voxel_size": cfg.eval.icp_voxel_size,
-           "max_range": cfg.eval.icp_max_range}
-    return [job, {**job, "guesses": motions}]
+    guess (with every scan kept, the evaluation's run of the same scans where it has one),
+    and DeepPCO's ``motions`` as the guess."""
+    from pco.baselines.icp import icp_job
+
+    job = icp_job(drive.cfg, drive.sequence, len(motions) + 1)
+    if drive.skip > 1:
+        job.update(frames=slice(None, None, drive.skip), keep=None)
+    return [job, {**job, "guesses": motions, "keep": None}]
 
 
 def score(cfg: Config, scans: KittiOdometry, poses: dict, fps: dict) -> dict:

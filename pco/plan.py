@@ -42,8 +42,8 @@ ASK_SECONDS = 3600  # on a terminal, ask before a run estimated longer than this
 #: (AMD EPYC, AVX2, float32: README "Speed"); a faster machine takes less
 SIMULATED_PER_S = 25.0  # scans, two simulator processes (2,200 scans in 89 s)
 ENCODED_PER_S = 160.0  # scans of one encoding or corruption (all of quick's in the run)
-ICP_FRAMES_PER_S = 8.0  # one KISS-ICP process with its own guess (8.2-9.3 measured)
-GUIDED_FRAMES_PER_S = 3.5  # ... from DeepPCO's guess (ICP iterates more: 3.4 measured)
+ICP_FRAMES_PER_S = 6.0  # one KISS-ICP process with its own guess (4,400 corrupted scans: 6.3)
+GUIDED_FRAMES_PER_S = 2.2  # ... from DeepPCO's guess, its passes included (1,136 scans: 2.2)
 ICP_PROCESSES = 2  # the studies run two at a time (pco.baselines.icp.run_kiss_icp_jobs)
 NOTEBOOK_SECONDS = 15.0  # each of notebooks 01-08, its trainings done (120 s for eight)
 ASK_BYTES = 5 * 2**30  # ... or writing more than this
@@ -278,27 +278,32 @@ def icp_frames(cfg: Config, frames: dict[str, int], trainings: list[Training]
                ) -> tuple[int, int]:
     """(frames KISS-ICP registers from its own guess, from DeepPCO's) still to run: the
     evaluation's test drives, notebook 08's corrupted drives, notebook 07's drives (all of
-    them unless DeepPCO's run is reused with its study kept)."""
+    them unless DeepPCO's run is reused with its study kept). A study's run of a whole
+    uncorrupted test drive from its own guess is the evaluation's (``icp_job``)."""
     import math
 
     from pco import experiments as ex
-    from pco.baselines.icp import poses_path
+    from pco.baselines.icp import is_kept, poses_path
     from pco.learned_prior import drive_keys
     from pco.robustness import icp_path, levels
 
-    own = sum(frames[s] for s in cfg.data.test if not poses_path(cfg, s, frames[s]).is_file())
+    test = set(cfg.data.test)
+    own = sum(frames[s] for s in test if not is_kept(poses_path(cfg, s, frames[s])))
     for seq in cfg.robustness.sequences:
         n = min(frames[seq], cfg.robustness.icp_frames or frames[seq])
+        shared = seq in test and n == frames[seq]
         own += n * sum(not icp_path(cfg, seq, n, name).is_file()
-                       for name in ["clean", *(c.name for c in levels(cfg))])
-    prior = [math.ceil(frames[seq] / k) for seq in cfg.prior.sequences for k in cfg.prior.skips]
-    prior += [cfg.prior.scenario_frames] * len(cfg.prior.scenarios)
+                       for name in ["clean"] * (not shared) + [c.name for c in levels(cfg)])
+    drives = [(seq, k, math.ceil(frames[seq] / k))
+              for seq in cfg.prior.sequences for k in cfg.prior.skips]
+    drives += [(None, 1, cfg.prior.scenario_frames)] * len(cfg.prior.scenarios)
     first = next((t for t in trainings if t.model == "deeppco" and t.seed == cfg.train.seed), None)
     if first is not None and first.status == "reuse":
         run, _ = ex.run_status(cfg, "deeppco", cfg.train.seed)
         kept = [(Path(run) / "prior" / f"{key}.json").is_file() for key in drive_keys(cfg)]
-        prior = [n for n, done in zip(prior, kept) if not done]
-    return own + sum(prior), sum(prior)
+        drives = [d for d, done in zip(drives, kept) if not done]
+    guided = sum(n for *_, n in drives)
+    return own + sum(n for seq, k, n in drives if not (seq in test and k == 1)), guided
 
 
 def other_seconds(cfg: Config, frames: dict[str, int], trainings: list[Training]

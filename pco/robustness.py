@@ -57,11 +57,12 @@ def network_metrics(cfg: Config, model, sequence: str, corruption: Corruption | 
 
 def icp_job(cfg: Config, sequence: str, corruption: Corruption | None) -> dict:
     """The KISS-ICP run (``pco.baselines.icp.run_kiss_icp_jobs``) of one corrupted drive:
-    the same scans, corrupted with the same seeds, that DeepPCO's cache holds."""
-    return {"root": str(cfg.data_root), "sequence": sequence,
-            "frames": slice(0, frame_count(cfg, sequence)), "corruption": corruption,
-            "sensor": cfg.sensor, "voxel_size": cfg.eval.icp_voxel_size,
-            "max_range": cfg.eval.icp_max_range}
+    the same scans, corrupted with the same seeds, that DeepPCO's cache holds (the clean
+    drive: the evaluation's run where it covers the same scans)."""
+    from pco.baselines.icp import icp_job
+
+    return icp_job(cfg, sequence, frame_count(cfg, sequence), corruption=corruption,
+                   sensor=cfg.sensor)
 
 
 def icp_path(cfg: Config, sequence: str, frames: int, level: str) -> Path:

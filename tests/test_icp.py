@@ -167,3 +167,42 @@ def test_guesses_of_the_wrong_shape_are_refused_and_nearly_orthogonal_ones_taken
     assert np.isfinite(est).all()
     with pytest.raises(IcpError, match=r"guesses: shape \(3, 4, 4\)"):
         run_kiss_icp(scans, guesses=np.tile(np.eye(4), (3, 1, 1)), progress=False)
+
+
+def test_kiss_icp_jobs_run_longest_first_answer_in_order_and_keep_what_they_are_told(
+        street_drive, tmp_path, monkeypatch):
+    import os
+
+    from pco.baselines import icp
+
+    scans, gt = street_drive
+    write_sequence(tmp_path, scans[:6], gt[:6], np.eye(4))
+    job = {"root": str(tmp_path), "sequence": "04", "voxel_size": 1.0, "max_range": 50.0}
+    keep = tmp_path / "kept" / "04-6.txt"
+    jobs = [{**job, "frames": slice(0, 3)}, {**job, "frames": slice(None, None, 2)},
+            {**job, "frames": slice(0, 6), "keep": keep}]
+    assert icp.longest_first(jobs) == [2, 0, 1]  # 6 scans, then 3 and 3 in their order
+    out = icp.run_kiss_icp_jobs(jobs)  # two processes
+    assert [len(p) for p, _ in out] == [3, 3, 6]
+    # each job is KISS-ICP on its frames (one thread: the same numbers as here)
+    one = dict(voxel_size=1.0, max_range=50.0, threads=1, progress=False)
+    np.testing.assert_allclose(out[2][0], run_kiss_icp(scans[:6], **one), atol=1e-9)
+    np.testing.assert_allclose(out[1][0], run_kiss_icp(scans[:6:2], **one), atol=1e-9)
+    assert np.abs(out[1][0][1, :3, 3] - gt[2, :3, 3]).max() < 0.2  # every 2nd scan: 2 m steps
+    assert all(stats["frames_per_s"] > 0 for _, stats in out)
+    assert keep.is_file() and keep.with_suffix(".json").is_file()  # only the job told to
+
+    ran = []
+    monkeypatch.setattr(icp, "_icp_job", lambda j: ran.append(j["frames"]) or (
+        np.tile(np.eye(4), (3, 1, 1)), {"frames_per_s": 1.0}))
+    again = icp.run_kiss_icp_jobs(jobs, workers=1)
+    assert ran == [slice(0, 3), slice(None, None, 2)]  # the kept one is read, not run
+    np.testing.assert_allclose(again[2][0], out[2][0], atol=1e-8)
+    assert again[2][1] == {"frames_per_s": pytest.approx(out[2][1]["frames_per_s"])}
+    scan = tmp_path / "sequences" / "04" / "velodyne" / "000005.bin"
+    older = scan.stat().st_mtime - 10
+    os.utime(keep, (older, older))  # a scan newer than the kept poses: they are stale
+    ran.clear()
+    icp.run_kiss_icp_jobs(jobs, workers=1)
+    assert ran == [slice(0, 6), slice(0, 3), slice(None, None, 2)]
+    assert len(icp._kept(jobs[2])[0]) == 3  # and what ran then is kept

@@ -62,7 +62,7 @@ def prior_study(tmp_path, monkeypatch):
         calls["progress"].append(progress)
         out = []
         for job in jobs:
-            step = job["frames"].step
+            step = job["frames"].step or 1
             poses = integrate(_steps(4, float(step)))
             if "guesses" in job:
                 poses[-1, 0, 3] += 1.0  # the last step 1 m too long
@@ -124,7 +124,11 @@ def test_the_prior_study_puts_each_odometry_in_its_own_row(prior_study):
     # the jobs: plain first, then guided from DeepPCO's motions, every skip-th frame
     (jobs,) = calls["jobs"]
     assert ["guesses" in j for j in jobs] == [False, True, False, True]
-    assert [j["frames"] for j in jobs] == [slice(None, None, 1)] * 2 + [slice(None, None, 2)] * 2
+    assert [j["frames"] for j in jobs] == [slice(0, 5)] * 2 + [slice(None, None, 2)] * 2
+    # every scan from its own guess: the evaluation's run of drive 10, kept and reused
+    from pco.baselines.icp import poses_path
+
+    assert [j["keep"] for j in jobs] == [poses_path(cfg, "10", 5), None, None, None]
     np.testing.assert_allclose(jobs[3]["guesses"][:, :3, 3], _steps(4, 2.2)[:, :3, 3])
     t = trajectories[every]
     assert list(t) == ["ground truth", *learned_prior.METHODS]
@@ -174,6 +178,8 @@ def robustness_study(tmp_path, monkeypatch):
     def kiss_icp(jobs, progress):
         assert progress is False
         calls["icp"] += [(j["sequence"], name(j["corruption"]), j["frames"]) for j in jobs]
+        # the clean drive is the evaluation's KISS-ICP run of the same scans (icp.poses_path)
+        assert [j["keep"] is not None for j in jobs] == [j["corruption"] is None for j in jobs]
         return [((j["sequence"], name(j["corruption"])), {"frames_per_s": 7.0}) for j in jobs]
 
     def icp_scores(c, seq, poses, stats):
@@ -276,12 +282,23 @@ def test_the_prior_drives_are_the_skip_sweep_then_the_scenarios(tmp_path, monkey
     assert (root, seqs) == (tmp_path / "data" / "turns-tiny", ["10"])
     assert (kw["frames"], kw["scenario"], kw["seed"], kw["sensor"]) == (30, "turns", 0, cfg.sensor)
     assert every[1].key == "synthetic-tiny-10-skip2" and every[4].key == "turns-tiny-10-skip1"
-    jobs = learned_prior.icp_jobs(cfg, every[2], "motions")
+    from pco.baselines.icp import poses_path
+
+    motions = np.zeros((9, 4, 4))  # 10 scans: every 3rd of 30
+    jobs = learned_prior.icp_jobs(cfg, every[2], motions)
     assert jobs == [{"root": str(cfg.data_root), "sequence": "10", "frames": slice(None, None, 3),
-                     "voxel_size": cfg.eval.icp_voxel_size, "max_range": cfg.eval.icp_max_range},
+                     "voxel_size": cfg.eval.icp_voxel_size, "max_range": cfg.eval.icp_max_range,
+                     "keep": None},
                     {"root": str(cfg.data_root), "sequence": "10", "frames": slice(None, None, 3),
                      "voxel_size": cfg.eval.icp_voxel_size, "max_range": cfg.eval.icp_max_range,
-                     "guesses": "motions"}]
+                     "guesses": motions, "keep": None}]
+    # every scan from its own guess is kept where the evaluation keeps its run of those scans
+    own, guided = learned_prior.icp_jobs(cfg, every[0], np.zeros((29, 4, 4)))
+    assert (own["frames"], own["keep"]) == (slice(0, 30), poses_path(cfg, "10", 30))
+    assert guided["keep"] is None and guided["frames"] == slice(0, 30)
+    scenario = learned_prior.icp_jobs(cfg, every[3], np.zeros((29, 4, 4)))[0]
+    assert scenario["keep"] == poses_path(every[3].cfg, "10", 30) != own["keep"]
+    assert scenario["root"] == str(tmp_path / "data" / "braking-tiny")
     assert [learned_prior.ordinal(k) for k in (1, 12, 13, 22, 23, 101, 111, 112)] == [
         "1st", "12th", "13th", "22nd", "23rd", "101st", "111th", "112th"]
 
@@ -309,7 +326,12 @@ def test_the_robustness_levels_frames_and_jobs(tmp_path, monkeypatch):
     job = robustness.icp_job(cfg, "04", Corruption("fog", 30.0))
     assert job == {"root": str(cfg.data_root), "sequence": "04", "frames": slice(0, 40),
                    "corruption": Corruption("fog", 30.0), "sensor": cfg.sensor,
-                   "voxel_size": cfg.eval.icp_voxel_size, "max_range": cfg.eval.icp_max_range}
+                   "voxel_size": cfg.eval.icp_voxel_size, "max_range": cfg.eval.icp_max_range,
+                   "keep": None}
+    # the clean drive's run is the evaluation's of the same scans
+    from pco.baselines.icp import poses_path
+
+    assert robustness.icp_job(cfg, "04", None)["keep"] == poses_path(cfg, "04", 40)
 
 
 def test_deeppco_is_scored_on_the_frames_kiss_icp_scores(monkeypatch):

@@ -159,22 +159,78 @@ def evaluate_icp(sequence: KittiOdometry, poses: np.ndarray | None = None,
 
 
 def poses_path(cfg, sequence: str, frames: int):
-    """Where the evaluation keeps KISS-ICP's poses of a whole test drive (``frames`` scans)."""
+    """Where KISS-ICP's poses of a test drive's first ``frames`` scans, uncorrupted and from
+    its own guess, are kept (the evaluation's; the studies reuse them): ``.txt``, and beside
+    it ``.json`` with the run's ``frames_per_s``."""
     return cfg.runs_dir / "kiss-icp" / f"{cfg.data_root.name}-{sequence}-{frames}.txt"
 
 
-def _icp_job(job: dict) -> tuple[np.ndarray, dict]:
-    """Worker: read the job's scans (corrupted if asked) and run KISS-ICP on one core."""
+def icp_job(cfg, sequence: str, frames: int, **extra) -> dict:
+    """A ``run_kiss_icp_jobs`` job: the first ``frames`` scans of a drive, at the profile's
+    KISS-ICP settings; kept at ``poses_path`` unless ``extra`` corrupts or guides it."""
+    job = {"root": str(cfg.data_root), "sequence": sequence, "frames": slice(0, frames),
+           "voxel_size": cfg.eval.icp_voxel_size, "max_range": cfg.eval.icp_max_range, **extra}
+    plain = job.get("corruption") is None and job.get("guesses") is None
+    return {**job, "keep": poses_path(cfg, sequence, frames) if plain else None}
+
+
+def _scans(job: dict):
     from pco.corruptions import CorruptedSequence
 
     scans = KittiOdometry(job["root"], job["sequence"], frames=job.get("frames"))
     if job.get("corruption") is not None:
         scans = CorruptedSequence(scans, job["corruption"], job.get("sensor"))
+    return scans
+
+
+def _icp_job(job: dict) -> tuple[np.ndarray, dict]:
+    """Worker: read the job's scans (corrupted if asked) and run KISS-ICP on one core."""
     stats = {}
-    poses = run_kiss_icp(scans, voxel_size=job.get("voxel_size"),
+    poses = run_kiss_icp(_scans(job), voxel_size=job.get("voxel_size"),
                          max_range=job.get("max_range", 100.0), threads=1, progress=False,
                          stats=stats, guesses=job.get("guesses"))
     return poses, stats
+
+
+def is_kept(path) -> bool:
+    """Whether a ``keep`` file (``poses_path``) holds a run: its poses and its stats."""
+    return path.is_file() and path.with_suffix(".json").is_file()
+
+
+def _kept(job: dict) -> tuple[np.ndarray, dict] | None:
+    """A job's poses and stats from its ``keep`` file, if that is newer than every scan."""
+    import json
+
+    from pco.data.kitti import read_poses
+
+    path = job.get("keep")
+    if path is None or not is_kept(path):
+        return None
+    newest = max(f.stat().st_mtime for f in KittiOdometry(job["root"], job["sequence"]).files)
+    if path.stat().st_mtime < newest:
+        return None
+    return read_poses(path), json.loads(path.with_suffix(".json").read_text())
+
+
+def _keep(job: dict, poses: np.ndarray, stats: dict) -> None:
+    import json
+    import os
+
+    from pco.data.kitti import write_poses
+
+    path = job["keep"]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.json.tmp")
+    tmp.write_text(json.dumps({"frames_per_s": float(stats["frames_per_s"])}))
+    os.replace(tmp, path.with_suffix(".json"))
+    write_poses(path, poses)  # last: the poses' time is the pair's
+
+
+def longest_first(jobs: list[dict]) -> list[int]:
+    """The jobs' indices by their scan count, most first (ties in order): with two processes
+    the last job to start is a short one, so neither core idles long at the end."""
+    sizes = [len(KittiOdometry(j["root"], j["sequence"], frames=j.get("frames"))) for j in jobs]
+    return sorted(range(len(jobs)), key=lambda i: -sizes[i])
 
 
 def run_kiss_icp_jobs(jobs: list[dict], workers: int | None = None,
@@ -183,8 +239,10 @@ def run_kiss_icp_jobs(jobs: list[dict], workers: int | None = None,
     little from a second thread here, a second process doubles the frames per second).
 
     A job: ``root``, ``sequence``, optional ``frames`` (a slice), ``corruption`` and
-    ``sensor`` (``pco.corruptions``), ``guesses``, ``voxel_size``, ``max_range``. Returns
-    (poses, stats) per job, in order; ``stats["frames_per_s"]`` is one process's.
+    ``sensor`` (``pco.corruptions``), ``guesses``, ``voxel_size``, ``max_range``, and
+    ``keep``: a poses file (``poses_path``) that is read instead of running while newer than
+    the scans, and written after. Returns (poses, stats) per job, in order;
+    ``stats["frames_per_s"]`` is one process's. Longest first (``longest_first``).
     """
     import multiprocessing
     import os
@@ -192,23 +250,30 @@ def run_kiss_icp_jobs(jobs: list[dict], workers: int | None = None,
 
     from tqdm.auto import tqdm
 
-    if not jobs:
-        return []
-    workers = min(workers or os.cpu_count() or 1, len(jobs))
-    bar = tqdm(total=len(jobs), desc="KISS-ICP runs", unit="run", disable=not progress)
+    out = [_kept(job) for job in jobs]
+    todo = [i for i in longest_first(jobs) if out[i] is None]
+    if not todo:
+        return out
+    workers = min(workers or os.cpu_count() or 1, len(todo))
+    bar = tqdm(total=len(todo), desc="KISS-ICP runs", unit="run", disable=not progress)
     try:
         if workers <= 1:
-            out = []
-            for job in jobs:
-                out.append(_icp_job(job))
+            for i in todo:
+                out[i] = _icp_job(jobs[i])
                 bar.update()
-            return out
-        ctx = multiprocessing.get_context("fork" if "fork" in
-                                          multiprocessing.get_all_start_methods() else "spawn")
-        with ProcessPoolExecutor(workers, mp_context=ctx) as pool:
-            futures = [pool.submit(_icp_job, job) for job in jobs]
-            for f in futures:
-                f.add_done_callback(lambda _: bar.update())
-            return [f.result() for f in futures]
+        else:
+            # not fork: a lock that one of the parent's threads (torch's, TBB's) holds at the
+            # fork stays locked in the child forever
+            ctx = multiprocessing.get_context("spawn")
+            with ProcessPoolExecutor(workers, mp_context=ctx) as pool:
+                futures = {i: pool.submit(_icp_job, jobs[i]) for i in todo}
+                for f in futures.values():
+                    f.add_done_callback(lambda _: bar.update())
+                for i, f in futures.items():
+                    out[i] = f.result()
     finally:
         bar.close()
+    for i in todo:
+        if jobs[i].get("keep") is not None:
+            _keep(jobs[i], *out[i])
+    return out
