@@ -27,6 +27,7 @@ from pco.study_config import CurveConfig, PriorConfig, RobustnessConfig
 PROFILES_DIR = Path(__file__).parent / "profiles"
 PROFILES = ("tiny", "quick", "paper")
 DEFAULT_PROFILE = "quick"
+TRANSLATIONS = ("strided", "flownets", "flownets_strided")  # models.deeppco.TRANSLATION_DESIGNS
 #: the repository root when pco is used from a checkout (where data/, runs/, results/ go)
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 
@@ -110,15 +111,14 @@ class EncodingConfig:
     pointnet_sampling: str = "random"  # or "fps" (farthest point)
     grid_size: list[int] = field(default_factory=lambda: [64, 64, 16])  # PointGrid cells
     grid_points: int = 4  # K points kept per PointGrid cell
-    grid_extent: list[float] = field(
-        default_factory=lambda: [-40.0, 40.0, -40.0, 40.0, -3.0, 3.0]
-    )  # x, y, z bounds in m
+    grid_extent: list[float] = field(  # x, y, z bounds in m
+        default_factory=lambda: [-40.0, 40.0, -40.0, 40.0, -3.0, 3.0])
 
 
 @dataclass
 class ModelConfig:
     width: float = 1.0  # channel counts x this (same layers); 1: the paper's, FlowNetS weights fit
-    translation: str = "strided"  # Translation Sub-Network: "strided" | "flownets" (models.deeppco)
+    translation: str = "strided"  # Translation Sub-Network's layers (models.deeppco)
 
 
 @dataclass
@@ -286,7 +286,7 @@ def _validate(cfg: Config) -> None:
         (t.dropout is None or (isinstance(t.dropout, (int, float)) and 0 <= t.dropout < 1),
          "train.dropout must be empty or in [0, 1)"),
         (cfg.model.width > 0, "model.width must be positive"),
-        (cfg.model.translation in ("strided", "flownets"), "model.translation: strided|flownets"),
+        (cfg.model.translation in TRANSLATIONS, f"model.translation: {'|'.join(TRANSLATIONS)}"),
         (0.0 <= t.val_fraction < 1.0, "train.val_fraction must be in [0, 1)"),
         (0.0 <= t.yaw_aug <= 180.0, "train.yaw_aug must be in [0, 180] degrees"),
         (bool(t.skips) and all(isinstance(k, int) and k >= 1 for k in t.skips)

@@ -391,7 +391,29 @@ def test_the_flownets_translation_design_is_flownets_ten_layers_on_the_pair():
     assert "translation" not in build_options("flownet_subnet", cfg)
     assert "translation" not in build_options("two_stream", cfg)
     assert build_options("deeppco", load_config("tiny"))["translation"] == "strided"
-    with pytest.raises(M.ModelError, match="translation 'vgg': expected one of strided, flownets"):
+    with pytest.raises(M.ModelError, match="translation 'vgg': expected one of strided, "
+                                           "flownets, flownets_strided"):
         M.build("deeppco", (2, 16, 256), translation="vgg")
-    with pytest.raises(Exception, match="model.translation: strided|flownets"):
+    with pytest.raises(Exception, match=r"model.translation: strided\|flownets\|flownets_strided"):
         load_config("tiny", {"model.translation": "vgg"})
+
+
+def test_the_flownets_strided_design_is_flownets_layers_of_stride_two_and_costs_less():
+    from pco.models.flownet import FLOWNETS_LAYERS
+
+    full = M.build("translation_subnet", (2, 16, 256), width=0.25, translation="flownets")
+    cut = M.build("translation_subnet", (2, 16, 256), width=0.25, translation="flownets_strided")
+    names = [n for n, _ in cut.convs.named_children()]
+    assert names == [f"conv{i}" for i in range(1, 7)]  # conv3_1 ... conv6_1 left out
+    assert names == [n for n, *_, stride in FLOWNETS_LAYERS if stride == 2]
+    layers = dict(full.convs.named_children())
+    for name, conv in cut.convs.named_children():  # each kept layer as in the ten-layer design
+        a, b = conv[0], layers[name][0]
+        assert (a.in_channels, a.out_channels, a.kernel_size, a.stride, a.padding) == (
+            b.in_channels, b.out_channels, b.kernel_size, b.stride, b.padding), name
+    assert cut.convs.conv4[0].in_channels == 64  # conv3's 256 / 4 (not conv3_1's)
+    with torch.no_grad():
+        assert cut(torch.zeros(2, 2, 16, 256)).shape == (2, 6)
+    assert M.n_parameters(cut) < M.n_parameters(full)
+    assert load_config("tiny", {"model.translation": "flownets_strided"}).model.translation == \
+        "flownets_strided"

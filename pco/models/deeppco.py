@@ -38,9 +38,10 @@ scales FlowNetS's: the same layers with fewer filters.
 above (the default, and the paper profile's), or ``"flownets"``, FlowNetS's ten encoder
 layers (conv1 ... conv6_1, ``pco.models.flownet.FLOWNETS_LAYERS``) on the 2-channel pair:
 also fully convolutional with Leaky ReLU, no batch norm and no pooling, so a reading of
-Section IV-A as fair as the table's. Held out whole from training, drives 08 and 09
-chose it for quick (README, "The training recipe"); it costs about as much as the FlowNet
-sub-network, so DeepPCO takes about twice the table's compute.
+Section IV-A as fair as the table's; it costs about as much as the FlowNet sub-network.
+``"flownets_strided"`` keeps only its six stride-2 layers (conv1 ... conv6), at a sixth less
+of DeepPCO's step: held out whole from training, drives 08 and 09 chose it for quick
+(README, "The training recipe").
 
 Strides instead of pooling, because the paper found max pooling hurts; six
 stride-2 layers, like FlowNetS's six, so both sub-networks end on the same
@@ -68,6 +69,9 @@ TRANSLATION_DESIGNS = {
     "flownets": tuple((name, 2 if name == "conv1" else c_in, c_out, k, s)
                       for name, c_in, c_out, k, s in FLOWNETS_LAYERS),
 }
+#: FlowNetS's six stride-2 layers alone (its kernels and widths): a sixth less DeepPCO per step
+TRANSLATION_DESIGNS["flownets_strided"] = tuple(
+    spec for spec in TRANSLATION_DESIGNS["flownets"] if spec[4] == 2)
 
 
 def _check_pair_shape(input_shape) -> tuple[int, int, int]:

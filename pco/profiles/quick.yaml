@@ -24,10 +24,10 @@ encoding:
   grid_points: 4
 model:
   width: 0.25                       # every channel count / 4: FlowNetS 32.3 M -> 6.6 M weights
-  # the Translation Sub-Network on FlowNetS's ten layers: held-out 08/09 t_rel 0.108 / 0.113 m
-  # (seeds 0 / 1, 30 % below the constant guess), the six strided convs 0.149 / 0.162 (README,
-  # "The training recipe"); DeepPCO then costs ~1.7x
-  translation: flownets
+  # the Translation Sub-Network on FlowNetS's six stride-2 layers: held-out 08/09 t_rel 0.110 /
+  # 0.117 m (seeds 0 / 1), all ten 0.108 / 0.113 at 1.2x the step, the suite's six strided
+  # convs 0.149 / 0.162, those at FlowNetS's widths 0.123 / 0.135 (README, "The training recipe")
+  translation: flownets_strided
 train:
   epochs: 8                         # sized for 30 minutes with bfloat16; float32 takes twice (README)
   batch_size: 32                    # more samples/s on a CPU than the paper's 8
