@@ -1,4 +1,4 @@
-# quick (default): a laptop CPU; every table from one command (about 75 min on 2 cores in float32, README "Speed").
+# quick (default): a laptop CPU; every table from one command (about 40 min on 2 cores in float32, README "Speed").
 # DeepPCO's shared recipe was checked against frame-skip pairs, no reversal, a cosine schedule,
 # yaw rotations, fewer epochs and no mirroring on the held-out drives 08 and 09 (README, "The
 # training recipe") and kept; its Translation Sub-Network's layers were chosen there too;

@@ -70,7 +70,7 @@ encoding:
   - 3.0
 model:
   width: 0.25
-  translation: flownets
+  translation: flownets_strided
 train:
   epochs: 8
   batch_size: 32
