@@ -2,8 +2,8 @@
 # DeepPCO's shared recipe was checked against frame-skip pairs, no reversal, a cosine schedule,
 # yaw rotations, fewer epochs and no mirroring on the held-out drives 08 and 09 (README, "The
 # training recipe") and kept; its Translation Sub-Network's layers were chosen there too;
-# the baselines' per-model recipes below were chosen on the validation tails and checked again
-# on 08 and 09, all but PointGrid's (README, "The training recipe").
+# the baselines' per-model recipes below are kept on the held-out drives 08 and 09, all but
+# PointGrid's, still provisional (README, "The training recipe").
 name: quick
 data:
   sequences: ["00", "01", "02", "03", "04", "05", "06", "07", "08", "09", "10"]
