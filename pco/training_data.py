@@ -14,7 +14,7 @@ from torch.utils.data import Dataset, Subset
 
 from pco.config import Config
 from pco.runs import TrainError
-from pco.splits import Split, skip_starts, validation_split
+from pco.splits import Split, SplitError, skip_starts, validation_split
 
 SEQUENCE_MODELS = ("deepvo",)  # trained on windows of consecutive pairs
 
@@ -93,8 +93,11 @@ def _subset(cfg, model_name, pieces, window, reverse_aug, corruption=None,
         for k in skips:
             # windows of T pairs start every T-th pair: each pair once per epoch, as for the
             # pair models (every start would cost T times the FlowNetS passes per epoch)
-            starts = skip_starts(a, b, window, k)
-            forward = pairs.indices(seq, k)[starts.start:starts.stop:window]
+            starts, items = skip_starts(a, b, window, k), pairs.indices(seq, k)
+            if len(starts) and starts[-1] >= len(items):  # a slice would cut it short unsaid
+                raise SplitError(f"split piece {seq} [{a}, {b}): sequence {seq} has "
+                                 f"{len(items)} samples at frame skip {k}, not {starts[-1] + 1}")
+            forward = items[starts.start:starts.stop:window]
             index += forward.tolist()
             if reverse_aug:  # PairDataset(reverse_aug=True) holds item i reversed at n + i
                 index += (forward + n).tolist()

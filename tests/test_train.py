@@ -22,7 +22,7 @@ from pco.config import load_config
 from pco.crossval import parse_value
 from pco.models import names
 from pco.runs import TrainError, atomic_save, read_metrics
-from pco.splits import SplitError, kfold_splits, tail_split
+from pco.splits import Split, SplitError, kfold_splits, tail_split
 from pco.train import evaluate_loss, fit, load_model, pose_loss
 from pco.training_data import make_datasets
 
@@ -429,6 +429,16 @@ def test_tail_split_holds_out_the_end():
     assert tail_split({"00": 29}, 0.0).val == []
     with pytest.raises(SplitError, match="val_fraction"):
         tail_split({"00": 2}, 0.9)
+
+
+def test_a_split_piece_past_the_drive_end_is_refused(data):
+    cfg = _cfg()
+    seq = cfg.data.train[0]
+    pairs = cfg.data.frames - 1  # tiny's drives: every pair of their scans
+    inside = make_datasets(cfg, FAST, Split(train=[(seq, 0, pairs)]), 1, reverse_aug=False)[0]
+    assert len(inside) == pairs
+    with pytest.raises(SplitError, match=f"{seq} has {pairs} samples at frame skip 1, not {pairs + 1}"):
+        make_datasets(cfg, FAST, Split(train=[(seq, 0, pairs + 1)]), 1, reverse_aug=False)
 
 
 def test_cv_cli_on_tiny(data, tmp_path, capsys):
