@@ -33,9 +33,9 @@ def test_a_point_larger_than_its_drives_is_refused_by_name():
 
 def test_every_point_takes_the_same_steps_and_halves_at_the_same_fraction():
     cfg = load_config("quick")  # batch 32, 8 epochs halved after 5, DeepPCO: 4 copies a pair
-    assert curve.schedule(cfg, 1600) == (8, 200, 5)  # quick's own run
-    assert curve.schedule(cfg, 200) == (64, 25, 40)
-    assert curve.schedule(cfg, 3200) == (4, 400, 3)
+    assert curve.schedule(cfg, 1393) == (8, 175, 5)  # quick's own run: 7 drives of 199 pairs
+    assert curve.schedule(cfg, 200) == (56, 25, 35)
+    assert curve.schedule(cfg, 3200) == (4, 350, 3)  # 3.5 epochs' steps over 4
     for n in (100, 333, 1000, 5000):
         epochs, steps, lr_step = curve.schedule(cfg, n)
         assert abs(epochs * steps - cfg.curve.steps) < epochs  # equal compute, to an epoch

@@ -78,5 +78,5 @@ curve:
   held_out: ["08", "09"]
   pairs: [200, 400, 800, 1600, 3200]
   seeds: [0, 1]
-  steps: 1600                       # what quick's own DeepPCO takes (8 epochs of 1,611 pairs)
+  steps: 1400                       # what quick's own DeepPCO takes (8 epochs of 1,393 pairs)
   report: docs/results/curve        # committed
