@@ -37,28 +37,29 @@ train:
   seeds: [0, 1, 2]                  # Table II's spread from three runs; paper: five
   # the suite's additions to Section V-B (pco.train):
   dropout: 0.2
-  reverse_aug: true                 # held-out 08/09: 2 % below the constant guess; frame
-  mirror_aug: true                  # skips with it off: 15 % above (README)
+  reverse_aug: true                 # held-out 08/09: 28 % below the constant guess; frame
+  mirror_aug: true                  # skips 1 and 2 beside them: 26 % (README)
   val_fraction: 0.1                 # tails: only the learning curve's points (data.val here)
   standardize: true
 # Table II from the DeepPCO runs' heads, not three more trainings of each sub-network: the
 # same training here (float32/bfloat16, no scaler), README "Tables II and III"
 tables:
   subnetworks_alone: false
-# per-model recipes, each chosen on the validation tails (README, "The training recipe")
+# per-model recipes, kept on the held-out drives 08/09, seeds 0 / 1 (README, "The training
+# recipe"); PointGrid's is provisional
 recipes:
   two_stream:
-    reverse_aug: false              # with it: the zero prediction (val t_rel 0.66 m)
+    reverse_aug: false              # held-out t_rel 0.170 m; with it 0.645, the zero prediction
   resnet18:
-    reverse_aug: false              # val t_rel 0.107 m without, 0.122 with, on half the samples
+    reverse_aug: false              # held-out 0.163 m, with it 0.160: the same at half the time
   deepvo:
-    reverse_aug: false              # val t_rel 0.167 m without, 0.208 with
+    reverse_aug: false              # held-out 0.203 m, with it 0.210: the same at half the time
   pointnet:                         # float32 (batch norm) at a quarter of DeepPCO's samples/s:
     reverse_aug: false              # one copy of each pair instead of four
     mirror_aug: false
-    lr: 0.001                       # val r_rel 1.05 deg after 8 epochs, 3e-4: 2.94 (both
-                                    # before the output layer started at zero)
-  pointgrid:                        # float32 (3-D convs), as PointNet
+    lr: 0.001                       # held-out t_rel 0.197 m, 3e-4: 0.218 (r_rel the other
+                                    # way: cannot tell, kept)
+  pointgrid:                        # float32 (3-D convs), as PointNet; not yet checked on 08/09
     reverse_aug: false
     mirror_aug: false
 # beyond the paper (notebooks 07, 08): fewer corruption levels than the paper profile's, to keep
