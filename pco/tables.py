@@ -27,9 +27,6 @@ HEADERS = {
     "rpe_r_rmse_deg": "RPE r RMSE (deg)", "frames_per_s": "speed (frames/s)",
     "t_axes_m": "t mean per-axis RMSE (m)", "t_spread_ratio": "t spread / true spread",
 }
-#: Table I's headers: each reading of the paper's "averaged translation RMSE" by name
-TABLE_I_HEADERS = {**HEADERS, "t_rel_m": "t_rel (m)",
-                   "t_rmse_m": "t RMSE Euclidean (m)"}
 
 
 def metrics_table(results: dict, metrics=("t_rel_m", "r_rel_deg"), headers=HEADERS):
@@ -69,7 +66,7 @@ def table_i(results: dict):
     """
     held = {k for per_seq in results.values() for m in per_seq.values() for k in m}
     metrics = [m for m in TABLE_I if m in ("t_rel_m", "r_rel_deg") or m in held]
-    return metrics_table(results, metrics, TABLE_I_HEADERS)
+    return metrics_table(results, metrics, HEADERS)
 
 
 #: Table I's column that names the rows whose prediction collapsed to a constant

@@ -54,9 +54,9 @@ def versus_floor(table, sequence: str) -> str:
     the six networks (Table I, ``pco.tables.table_i`` with display names as index)."""
     from pco.learned_prior import ordinal
 
-    from pco.tables import TABLE_I_HEADERS
+    from pco.tables import HEADERS
 
-    col = _column(table, sequence, TABLE_I_HEADERS["t_rel_m"])  # Table I names its reading
+    col = _column(table, sequence, HEADERS["t_rel_m"])
     nets = [n for n in NETWORKS if n in table.index]
     if "DeepPCO" not in nets:
         raise VerdictError(f"Table I has no DeepPCO row; rows {list(table.index)}")

@@ -73,10 +73,10 @@ def readings_line(csv: Path) -> list[str]:
     the per-axis readings as multiples of the pooled one, over the trained models' rows."""
     import pandas as pd
 
-    from pco.tables import TABLE_I_HEADERS
+    from pco.tables import HEADERS
 
     df = pd.read_csv(csv, index_col=0)
-    pooled, euclid, axes = (TABLE_I_HEADERS[k] for k in ("t_rel_m", "t_rmse_m", "t_axes_m"))
+    pooled, euclid, axes = (HEADERS[k] for k in ("t_rel_m", "t_rmse_m", "t_axes_m"))
     seqs = [c.split(": ")[0] for c in df.columns if c.endswith(pooled)]
     if not seqs or f"{seqs[0]}: {axes}" not in df.columns:
         return []
