@@ -136,6 +136,7 @@ class TrainConfig:
     reverse_aug: bool = False  # add each pair reversed with the inverted pose
     mirror_aug: bool = False  # add each pair mirrored left-right (pco.augment)
     skips: list[int] = field(default_factory=lambda: [1])  # training pairs (i, i+k) (PairDataset)
+    skips_in_range: bool = False  # longer skips only up to the fastest first-skip step
     yaw_aug: float = 0.0  # deg: each pair turned about z by up to this (augment.YawRotated)
     val_fraction: float = 0.0  # held-out tail of each training drive; 0: keep the last epoch
     standardize: bool = False  # inputs standardized by two training-set scalars (PoseModel)

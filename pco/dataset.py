@@ -376,6 +376,15 @@ class PairDataset(torch.utils.data.Dataset):
         p, (i, j) = self.poses(sequence), self.pairs(sequence).T
         return inverse(p[i]) @ p[j]
 
+    def distances(self, items: np.ndarray) -> np.ndarray:
+        """How far (m) the car moves between the two scans of forward items ``items``."""
+        k, start, skip = self._items[items].T
+        out = np.empty(len(items), dtype=np.float32)
+        for kk, sk in np.unique(np.stack([k, skip], 1), axis=0):
+            one = (k == kk) & (skip == sk)
+            out[one] = np.linalg.norm(self._fwd[kk][sk][start[one], :3], axis=1)
+        return out
+
     def indices(self, sequence, skip: int | None = None) -> np.ndarray:
         """Dataset indices of the forward items of ``sequence`` at ``skip`` (default: the
         first of the dataset's skips; predict these in order)."""

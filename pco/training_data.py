@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 from torch.utils.data import Dataset, Subset
 
 from pco.config import Config
@@ -88,6 +89,7 @@ def _subset(cfg, model_name, pieces, window, reverse_aug, corruption=None,
     pairs = _pairs(cfg, model_name, [p[0] for p in pieces], window, reverse_aug, corruption,
                    skips)
     n = len(pairs) // 2 if reverse_aug else len(pairs)
+    fastest = _fastest(pairs, pieces, window, skips) if cfg.train.skips_in_range else None
     index = []
     for seq, a, b in pieces:
         for k in skips:
@@ -98,10 +100,22 @@ def _subset(cfg, model_name, pieces, window, reverse_aug, corruption=None,
                 raise SplitError(f"split piece {seq} [{a}, {b}): sequence {seq} has "
                                  f"{len(items)} samples at frame skip {k}, not {starts[-1] + 1}")
             forward = items[starts.start:starts.stop:window]
+            if fastest is not None and k != skips[0]:  # fill in speeds, add none faster
+                forward = forward[pairs.distances(forward) <= fastest]
             index += forward.tolist()
             if reverse_aug:  # PairDataset(reverse_aug=True) holds item i reversed at n + i
                 index += (forward + n).tolist()
     return Subset(pairs, index)
+
+
+def _fastest(pairs, pieces, window, skips) -> float:
+    """The longest step (m) of the pieces' pairs at the first skip: ``train.skips_in_range``
+    keeps a longer skip's pair only up to it, so frame skips fill in the speeds between the
+    training drives' (e.g. a slow street at twice its speed) without adding faster ones; a
+    window model's sample is judged by its first pair."""
+    items = [pairs.indices(seq, skips[0])[skip_starts(a, b, window, skips[0])]
+             for seq, a, b in pieces]
+    return float(pairs.distances(np.concatenate(items)).max())
 
 
 def make_datasets(cfg: Config, model_name: str, split: Split, window: int,
