@@ -135,20 +135,25 @@ def cross_validate(cfg: Config, model_name: str, k: int, grid: dict[str, list] |
 
 def compare_on_validation(cfg: Config, model_name: str, grid: dict[str, list],
                           seeds: list[int], *, runs_dir: Path | str | None = None,
-                          verbose: bool = True, **fit_options) -> dict:
-    """Each grid setting x seed trained once, scored on the validation tails; writes
-    ``compare.jsonl`` and ``compare.md`` in a new ``<timestamp>-<model>-compare`` folder.
+                          verbose: bool = True, also_on=(), **fit_options) -> dict:
+    """Each grid setting x seed trained once, scored on the validation drives (or tails);
+    writes ``compare.jsonl`` and ``compare.md`` in a new ``<timestamp>-<model>-compare`` folder.
 
     Returns ``{"dir", "results": [{"setting", "seed", "t_rel_m", "r_rel_deg", "best_epoch"}],
     "summary": [{"setting", "t_rel_m", "r_rel_deg", "runs"}], "best"}``; t_rel is the
     validation translation RMSE at the run's best epoch over the three axes (m), r_rel the
-    orientation's (deg), as in Table I.
+    orientation's (deg), as in Table I. ``also_on``: more whole drives, never trained on,
+    that each run's best epoch (picked on ``data.val``) is scored on too; t_rel and r_rel are
+    then the mean over those drives and ``data.val``'s of each drive's own, and each result
+    holds them per drive (``drives``): two held-out drives cannot tell settings a few per
+    cent apart, nine can (README, "The training recipe").
     """
     from pco.train import fit
 
     if not cfg.validates:
         raise ConfigError("comparing on validation needs data.val (held-out drives) or "
                           "train.val_fraction > 0")
+    cfg, scored = _scored_drives(cfg, list(also_on))
     candidates = settings(grid or {})
     cfgs = [with_overrides(cfg, s) for s in candidates]  # bad values fail before any training
     folder = new_run_dir(runs_dir or cfg.runs_dir, f"{model_name}-compare")
@@ -163,10 +168,13 @@ def compare_on_validation(cfg: Config, model_name: str, grid: dict[str, list],
             line = {"setting": setting, "seed": int(seed), "best_epoch": run.best_epoch,
                     "t_rel_m": best["val_t_rmse_m"] / 3 ** 0.5,
                     "r_rel_deg": best["val_r_rmse_deg"] / 3 ** 0.5}
+            if scored:
+                line.update(_on_drives(run_cfg, model_name, run.model, scored))
             results.append(line)
             _append(folder, line, True)
             if verbose:
-                print(f"{json.dumps(setting) if setting else 'profile'} seed {seed}: validation "
+                on = f"{len(scored)} held-out drives" if scored else "validation"
+                print(f"{json.dumps(setting) if setting else 'profile'} seed {seed}: {on} "
                       f"t_rel {line['t_rel_m']:.4f} m, r_rel {line['r_rel_deg']:.4f} deg "
                       f"(epoch {run.best_epoch})", flush=True)
     summary = []
@@ -177,11 +185,15 @@ def compare_on_validation(cfg: Config, model_name: str, grid: dict[str, list],
                         "r_rel_deg": float(np.mean([r["r_rel_deg"] for r in mine]))})
     best = min(summary, key=lambda r: r["t_rel_m"])
     _append(folder, {"best": best}, True)
-    where = (f"held-out drives {', '.join(cfg.data.val)}" if cfg.data.val
+    where = (f"held-out drives {', '.join(scored or cfg.data.val)}" if cfg.data.val
              else "the validation tails")
+    reading = ("the mean over the drives of each drive's own" if scored
+               else "pooled over the validation pairs")
+    floor = _floor(cfg, scored)
     lines = [f"# {model_name} on {where} of profile `{cfg.name}`", "",
-             "t_rel at each run's best epoch, pooled over the validation pairs; the mean-motion "
-             f"predictor (the training pairs' mean) scores {_floor(cfg):.4f} m there.", "",
+             f"t_rel at each run's best epoch (picked on {', '.join(cfg.data.val) or 'the tails'}"
+             f"), {reading}; the mean-motion predictor (the training pairs' mean) scores "
+             f"{floor:.4f} m there.", "",
              "| setting | " + " | ".join(f"seed {s}: t_rel (m)" for s in seeds)
              + " | mean t_rel (m) | mean r_rel (deg) |",
              "|:--|" + "--:|" * (len(seeds) + 2)]
@@ -197,11 +209,47 @@ def compare_on_validation(cfg: Config, model_name: str, grid: dict[str, list],
     return {"dir": folder, "results": results, "summary": summary, "best": best}
 
 
-def _floor(cfg: Config) -> float:
-    """The mean-motion predictor's t_rel on the validation pairs (what a setting must beat)."""
-    from pco.experiments import mean_motion_validation
+def _floor(cfg: Config, drives=()) -> float:
+    """The mean-motion predictor's t_rel on the validation pairs (what a setting must beat),
+    or its mean over ``drives``, each drive's own."""
+    from pco.evaluate import mean_motion_prediction, relative_rmse
+    from pco.experiments import mean_motion_validation, relative_targets, training_targets
 
-    return mean_motion_validation(cfg)["t_rel_m"]
+    if not drives:
+        return mean_motion_validation(cfg)["t_rel_m"]
+    mean = training_targets(cfg)
+    return float(np.mean([relative_rmse(t, mean_motion_prediction(mean, len(t)))["t_rel_m"]
+                          for t in (relative_targets(cfg, s) for s in drives)]))
+
+
+def _scored_drives(cfg: Config, also_on: list[str]) -> tuple[Config, list[str]]:
+    """The config that also generates ``also_on``, and the drives a setting is scored on
+    (``data.val`` first); refused for a drive trained on, a test drive or no ``data.val``."""
+    if not also_on:
+        return cfg, []
+    also_on = [f"{int(s):02d}" if str(s).isdigit() else str(s) for s in also_on]
+    bad = sorted(set(also_on) & (set(cfg.data.train) | set(cfg.data.test)))
+    if bad or not cfg.data.val:
+        raise ConfigError(f"--also-on {', '.join(bad or also_on)}: " + (
+            "scores whole drives beside data.val, which is empty" if not bad else
+            "a drive trained on or a test drive (data.train, data.test) is not held out"))
+    drives = list(dict.fromkeys([*cfg.data.val, *also_on]))
+    return with_overrides(cfg, {"data.sequences": list(dict.fromkeys(
+        [*cfg.data.sequences, *also_on]))}), drives
+
+
+def _on_drives(cfg: Config, model_name: str, model, drives: list[str]) -> dict:
+    """t_rel and r_rel of ``model`` on each of ``drives`` whole, and their means."""
+    from pco.data import ensure_dataset
+    from pco.evaluate import relative_rmse
+    from pco.experiments import predict_sequence, relative_targets
+
+    ensure_dataset(cfg, progress=False)
+    each = {s: relative_rmse(relative_targets(cfg, s), predict_sequence(model, cfg, model_name, s))
+            for s in drives}
+    return {"t_rel_m": float(np.mean([m["t_rel_m"] for m in each.values()])),
+            "r_rel_deg": float(np.mean([m["r_rel_deg"] for m in each.values()])),
+            "drives": {s: round(m["t_rel_m"], 5) for s, m in each.items()}}
 
 
 def _rank() -> int:

@@ -14,6 +14,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
@@ -441,6 +442,24 @@ def test_a_split_piece_past_the_drive_end_is_refused(data):
         make_datasets(cfg, FAST, Split(train=[(seq, 0, pairs + 1)]), 1, reverse_aug=False)
 
 
+def test_skips_in_range_fill_in_speeds_and_add_none_faster(data):
+    pieces = Split(train=[(seq, 0, 29) for seq in ("00", "04", "10")])  # tiny: 30 scans each
+    every = make_datasets(_cfg(**{"train.skips": [1, 2]}), FAST, pieces, 1, reverse_aug=False)[0]
+    in_range = make_datasets(_cfg(**{"train.skips": [1, 2], "train.skips_in_range": True}), FAST,
+                             pieces, 1, reverse_aug=False)[0]
+    pairs = in_range.dataset
+    step = {s: pairs.distances(pairs.indices(s, 1)) for s in ("00", "04", "10")}
+    double = {s: pairs.distances(pairs.indices(s, 2)) for s in ("00", "04", "10")}
+    fastest = max(d.max() for d in step.values())  # 04's 1.44 m
+    assert fastest == pytest.approx(1.44, abs=0.01) and len(every) == 29 * 3 + 28 * 3
+    # 10 at 0.59 m/frame doubled (1.18 m) fits under 04's step; 00's and 04's doubles do not
+    assert (double["10"] <= fastest).all() and (double["00"] > fastest).all()
+    assert len(in_range) == 29 * 3 + 28
+    np.testing.assert_array_equal(in_range.indices[29 * 3:], pairs.indices("10", 2))
+    np.testing.assert_allclose(double["10"], np.linalg.norm(
+        [pairs[int(i)][1][:3].numpy() for i in pairs.indices("10", 2)], axis=1), rtol=1e-6)
+
+
 def test_cv_cli_on_tiny(data, tmp_path, capsys):
     rc = cli(["--profile", "tiny", "--model", FAST, "--cv", "2", "--epochs", "1",
               "--grid", "lr=1e-4,5e-4", "--max-steps", "2", "--runs-dir", str(tmp_path),
@@ -458,6 +477,30 @@ def test_cv_cli_on_tiny(data, tmp_path, capsys):
     best = lines[-1]["best"]
     assert best["mean"] == min(s["mean"] for s in summaries)
     assert "best setting" in capsys.readouterr().out
+
+
+def test_grid_scored_also_on_more_held_out_drives(tmp_path, capsys):
+    data = ["--set", f"data.synthetic_root={tmp_path / 'data'}", "data.sequences=[00,01,02]",
+            "data.train=[00]", "data.val=[01]", "data.test=[]"]
+    rc = cli(["--profile", "tiny", "--model", FAST, *data, "--grid", "lr=1e-4,5e-4",
+              "--max-steps", "2", "--epochs", "1", "--also-on", "02", "--runs-dir",
+              str(tmp_path / "runs"), "--no-progress"])
+    assert rc == 0
+    (folder,) = (tmp_path / "runs").glob("*-compare")
+    lines = [json.loads(x) for x in (folder / "cv.jsonl").read_text().splitlines()]
+    runs = [x for x in lines if "drives" in x]
+    assert len(runs) == 2 and all(sorted(r["drives"]) == ["01", "02"] for r in runs)
+    for r in runs:  # the mean of each drive's own t_rel, not the pooled validation
+        assert r["t_rel_m"] == pytest.approx(np.mean(list(r["drives"].values())), abs=1e-5)
+        assert r["drives"]["01"] != r["drives"]["02"]
+    assert lines[-1]["best"]["t_rel_m"] == min(r["t_rel_m"] for r in runs)
+    assert "held-out drives 01, 02" in (folder / "compare.md").read_text()
+    capsys.readouterr()
+    for extra, message in ((["--also-on", "00"], "not held out"),
+                           (["--also-on", "02", "--cv", "2"], "without --cv")):
+        assert cli(["--profile", "tiny", "--model", FAST, *data, "--grid", "lr=1e-4,5e-4",
+                    *extra]) == 2
+        assert message in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("argv, message", [

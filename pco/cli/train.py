@@ -4,6 +4,7 @@
     python -m pco train --resume latest --epochs 30          # continue, or train on further
     python -m pco train --model deeppco --cv 8 --grid lr=1e-4,5e-4
     python -m pco train --model two_stream --grid reverse_aug=true,false --seeds 0 1
+    python -m pco train --model deeppco --grid batch_size=16,32 --seeds 0 1 2 --also-on 11 12
     torchrun --nproc_per_node 4 -m pco train --model deeppco --profile paper
 
 The dataset and its encoded cache are made first when missing (``pco.training_data``),
@@ -45,6 +46,9 @@ def parser() -> argparse.ArgumentParser:
                         "(one run per seed), or with --cv by k-fold cross-validation")
     p.add_argument("--seeds", nargs="+", type=int, metavar="S",
                    help="with --grid (no --cv): the seeds of each setting (default: --seed)")
+    p.add_argument("--also-on", nargs="+", default=[], metavar="SEQ",
+                   help="with --grid (no --cv): score each run also on these whole drives, "
+                        "never trained on (synthetic ids past 10 are more drives of the world)")
     p.add_argument("--window", type=int, help="DeepVO: pairs per training sub-sequence")
     p.add_argument("--max-steps", type=int, help="optimizer steps per epoch at most (smoke runs)")
     p.add_argument("--runs-dir", help="where run folders go (default: <project>/runs)")
@@ -75,6 +79,8 @@ def main(argv: list[str] | None = None) -> int:
               "progress": False if args.no_progress else None}
     try:
         overrides = _overrides(args)
+        if args.also_on and (args.cv or not args.grid):
+            raise ConfigError("--also-on scores the runs of --grid (without --cv)")
         if args.resume:
             runs_dir = args.runs_dir or load_config(args.profile).runs_dir
             run_dir = resolve_run(runs_dir, args.resume)
@@ -95,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
             cfg = load_config(args.profile, overrides)
             compare_on_validation(cfg, args.model, parse_grid(args.grid),
                                   args.seeds or [cfg.train.seed], runs_dir=args.runs_dir,
-                                  **common)
+                                  also_on=args.also_on, **common)
             return 0
         else:
             cfg = load_config(args.profile, overrides)
