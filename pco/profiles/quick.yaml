@@ -1,7 +1,9 @@
 # quick (default): a laptop CPU; every table from one command (about 40 min on 2 cores in float32, README "Speed").
 # DeepPCO's shared recipe was checked against frame-skip pairs, no reversal, a cosine schedule,
 # yaw rotations, fewer epochs and no mirroring on the held-out drives 08 and 09 (README, "The
-# training recipe") and kept; its Translation Sub-Network's layers were chosen there too;
+# training recipe") and kept; its Translation Sub-Network's layers were chosen there too; batch
+# 16, no dropout and frame skips inside the training speeds on nine held-out drives (08, 09 and
+# the synthetic world's 11-14, 16-18: README, "Nine held-out drives") were not kept;
 # the baselines' per-model recipes below are kept on the held-out drives 08 and 09, all but
 # PointGrid's, still provisional (README, "The training recipe").
 name: quick
