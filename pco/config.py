@@ -164,8 +164,7 @@ class EvalConfig:
 class TablesConfig:
     """How the ablations of Section V-F are built (what the reproduction trains for them)."""
 
-    # Table II: each sub-network trained alone, train.seeds times (the paper's way);
-    # False: read out of the DeepPCO runs' two heads (no extra training; pco.experiments)
+    # Table II: each sub-network trained alone (the paper's way); False: DeepPCO's two heads
     subnetworks_alone: bool = True
 
 

@@ -13,7 +13,8 @@ from pco.config import PROJECT_ROOT, for_model, load_config
 SECTION_V_B = {
     "epochs": 30, "batch_size": 8, "lr": 1e-4, "lr_step": 10, "lr_gamma": 0.5,
     "lr_schedule": "step", "betas": [0.9, 0.999], "k": 100.0,
-    "dropout": None, "reverse_aug": False, "mirror_aug": False, "skips": [1], "yaw_aug": 0.0,
+    "dropout": None, "reverse_aug": False, "mirror_aug": False, "skips": [1],
+    "skips_in_range": False, "yaw_aug": 0.0,
     "val_fraction": 0.0, "standardize": False, "corruption_aug": [], "flownet_weights": None,
 }
 #: the paper profile's settings that are not Section V-B's and the README names
