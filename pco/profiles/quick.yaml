@@ -19,7 +19,8 @@ sensor:
   azimuth_steps: 1024               # ~60k returns: two per pixel of a 16x512 image
 encoding:
   height: 16
-  width: 512                        # 0.7 deg columns: val t_rel 0.117/0.109 m, 256: 0.206/0.134 (README)
+  # both chosen on the validation tails, not yet checked on held-out drives: provisional (README)
+  width: 512                        # 0.7 deg columns
   max_range: 40.0                   # m: 0.16 m per depth level (120 m: 0.47 m); see below
   pointnet_points: 512
   grid_size: [32, 32, 8]
