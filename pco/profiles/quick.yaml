@@ -1,11 +1,11 @@
-# quick (default): a laptop CPU; every table from one command (about 40 min on 2 cores in float32, README "Speed").
+# quick (default): a laptop CPU; every table from one command (README "Speed": its minutes on 2 cores in float32).
 # DeepPCO's shared recipe was checked against frame-skip pairs, no reversal, a cosine schedule,
 # yaw rotations, fewer epochs and no mirroring on the held-out drives 08 and 09 (README, "The
-# training recipe") and kept; its Translation Sub-Network's layers were chosen there too; batch
-# 16, no dropout and frame skips inside the training speeds on nine held-out drives (08, 09 and
-# the synthetic world's 11-14, 16-18: README, "Nine held-out drives") were not kept;
-# the baselines' per-model recipes below are kept on the held-out drives 08 and 09, all but
-# PointGrid's, still provisional (README, "The training recipe").
+# training recipe") and kept; its Translation Sub-Network's layers were chosen there too; on
+# nine held-out drives (08, 09 and the synthetic world's 11-14, 16-18: README, "Nine held-out
+# drives") batch 16 and 16x256 images were kept, no dropout, 120 m depth and frame skips inside
+# the training speeds were not; the baselines' per-model recipes below are kept on the held-out
+# drives 08 and 09, all but PointGrid's, still provisional (README, "The training recipe").
 name: quick
 data:
   sequences: ["00", "01", "02", "03", "04", "05", "06", "07", "08", "09", "10"]
@@ -16,12 +16,14 @@ data:
   val: ["08", "09"]
   frames: 200                       # per synthetic sequence
 sensor:
-  azimuth_steps: 1024               # ~60k returns: two per pixel of a 16x512 image
+  azimuth_steps: 1024               # ~60k returns: four per pixel of a 16x256 image
 encoding:
   height: 16
-  # both chosen on the validation tails, not yet checked on held-out drives: provisional (README)
-  width: 512                        # 0.7 deg columns
-  max_range: 40.0                   # m: 0.16 m per depth level (120 m: 0.47 m); see below
+  # both checked on nine held-out drives, DeepPCO at batch 16 (README, "Nine held-out drives")
+  width: 256                        # 1.4 deg columns: t_rel 0.113 m over seeds 0-4, 512 columns
+                                    # 0.117 (worse on all five) at 1.5-2x the time
+  max_range: 40.0                   # m: 0.16 m per depth level; 120 m (0.47 m): 0.161 / 0.160
+                                    # against 0.111 / 0.122, seeds 0 / 1
   pointnet_points: 512
   grid_size: [32, 32, 8]
   grid_points: 4
@@ -29,11 +31,12 @@ model:
   width: 0.25                       # every channel count / 4: FlowNetS 32.3 M -> 6.6 M weights
   # the Translation Sub-Network on FlowNetS's six stride-2 layers: held-out 08/09 t_rel 0.110 /
   # 0.117 m (seeds 0 / 1), all ten 0.108 / 0.113 at 1.2x the step, the suite's six strided
-  # convs 0.149 / 0.162, those at FlowNetS's widths 0.123 / 0.135 (README, "The training recipe")
+  # convs 0.149 / 0.162, those at FlowNetS's widths 0.123 / 0.135 (README, "The training
+  # recipe"; measured at 16x512)
   translation: flownets_strided
 train:
-  epochs: 8                         # sized for 30 minutes with bfloat16; float32 takes twice (README)
-  batch_size: 32                    # more samples/s on a CPU than the paper's 8
+  epochs: 8
+  batch_size: 32                    # more samples/s on a CPU than the paper's 8 (DeepPCO: 16, below)
   lr: 0.0003                        # 4x the paper's batch, 3x its rate (5e-4 diverged width-1 FlowNetS)
   lr_step: 5                        # halved once, for the last 3 epochs
   num_workers: 0
@@ -51,6 +54,14 @@ tables:
 # per-model recipes, kept on the held-out drives 08/09, seeds 0 / 1 (README, "The training
 # recipe"); PointGrid's is provisional
 recipes:
+  # the DeepPCO family at batch 16, twice the updates: nine held-out drives 0.117 m against
+  # 0.127 at 32, ahead on all five seeds (paired t -4.27), 16x512 (README, "Nine held-out drives")
+  deeppco:
+    batch_size: 16
+  deeppco_single_branch:            # Table III: the same recipe as the two-branch model
+    batch_size: 16
+  deeppco_augmented:                # notebook 08: DeepPCO's recipe with corruptions mixed in
+    batch_size: 16
   two_stream:
     reverse_aug: false              # held-out t_rel 0.170 m; with it 0.645, the zero prediction
   resnet18:
@@ -82,5 +93,5 @@ curve:
   held_out: ["08", "09"]
   pairs: [200, 400, 800, 1600, 3200]
   seeds: [0, 1]
-  steps: 1400                       # what quick's own DeepPCO takes (8 epochs of 1,393 pairs)
+  steps: 2790                       # what quick's own DeepPCO takes (8 epochs of 1,393 pairs x 4 at batch 16)
   report: docs/results/curve        # committed
