@@ -69,6 +69,20 @@ def parse_grid(items: list[str]) -> dict[str, list]:
     return grid
 
 
+def refuse_shadowed(cfg: Config, model_name: str, keys) -> None:
+    """Refuse a ``train.`` setting that ``model_name``'s recipe sets too: ``for_model`` applies
+    the recipe last, so every run would keep the recipe's value whatever was asked."""
+    from pco.config import MODEL_TRAINING
+
+    recipe = {**MODEL_TRAINING.get(model_name, {}), **cfg.recipes.get(model_name, {})}
+    bad = sorted(k for k in keys if k.startswith("train.") and k[len("train."):] in recipe)
+    if bad:
+        name = bad[0][len("train."):]
+        raise ConfigError(f"{', '.join(bad)}: profile '{cfg.name}' gives {model_name} its own "
+                          f"{name} in its recipe ({recipe[name]!r}), which every run applies "
+                          f"last; vary recipes.{model_name}.{name} instead")
+
+
 def with_overrides(cfg: Config, overrides: dict) -> Config:
     """A copy of ``cfg`` with dotted overrides, checked like ``load_config`` checks them."""
     out = copy.deepcopy(cfg)
@@ -96,6 +110,7 @@ def cross_validate(cfg: Config, model_name: str, k: int, grid: dict[str, list] |
 
     sequences = list(cfg.data.train)
     window = window_for(model_name, cfg, fit_options.pop("window", None))
+    refuse_shadowed(cfg, model_name, grid or {})
     candidates = settings(grid or {})
     cfgs = [with_overrides(cfg, s) for s in candidates]  # bad values fail before any training
     dist_.setup(fit_options.get("device"))  # under torchrun: join the group before encoding
@@ -154,6 +169,7 @@ def compare_on_validation(cfg: Config, model_name: str, grid: dict[str, list],
     if not cfg.validates:
         raise ConfigError("comparing on validation needs data.val (held-out drives) or "
                           "train.val_fraction > 0")
+    refuse_shadowed(cfg, model_name, grid or {})
     cfg, scored = _scored_drives(cfg, list(also_on))
     candidates = settings(grid or {})
     cfgs = [with_overrides(cfg, s) for s in candidates]  # bad values fail before any training

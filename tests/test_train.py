@@ -19,7 +19,7 @@ import pytest
 import torch
 
 from pco.cli.train import main as cli
-from pco.config import load_config
+from pco.config import for_model, load_config
 from pco.crossval import parse_value
 from pco.models import names
 from pco.runs import TrainError, atomic_save, read_metrics
@@ -514,6 +514,24 @@ def test_bad_values_give_one_clear_message(argv, message, capsys):
     assert cli(["--profile", "tiny", "--model", FAST, *argv]) == 2
     err = capsys.readouterr().err
     assert err.startswith("pco train: ") and message in err
+
+
+@pytest.mark.parametrize("model, argv, name", [
+    ("deeppco", ["--set", "recipes.deeppco.batch_size=4", "--grid", "batch_size=2,4"],
+     "batch_size"),
+    ("deeppco_single_branch", ["--set", "recipes.deeppco_single_branch.lr=1e-3",
+                               "train.lr=5e-4"], "lr"),
+    ("deeppco_augmented", ["--set", "train.corruption_aug=[]"], "corruption_aug"),  # built in
+])
+def test_a_setting_the_recipe_sets_is_refused_not_silently_kept(model, argv, name, data,
+                                                                 tmp_path, capsys):
+    common = ["--max-steps", "1", "--epochs", "1", "--runs-dir", str(tmp_path), "--no-progress"]
+    assert cli(["--profile", "tiny", "--model", model, *argv, *common]) == 2
+    assert f"vary recipes.{model}.{name} instead" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())  # refused before any run
+    value = {"batch_size": 2, "lr": 5e-4, "corruption_aug": []}[name]
+    cfg = load_config("quick", {f"recipes.{model}.{name}": value})
+    assert getattr(for_model(cfg, model).train, name) == value  # the way that is not refused
 
 
 def test_batch_not_divisible_by_processes(monkeypatch):

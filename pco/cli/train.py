@@ -19,7 +19,8 @@ import sys
 
 from pco import distributed as dist_
 from pco.config import ConfigError, load_config
-from pco.crossval import compare_on_validation, cross_validate, parse_grid, parse_value
+from pco.crossval import (compare_on_validation, cross_validate, parse_grid, parse_value,
+                          refuse_shadowed)
 from pco.models import ModelError, names
 from pco.runs import TrainError, resolve_run
 from pco.splits import Split, SplitError
@@ -79,6 +80,8 @@ def main(argv: list[str] | None = None) -> int:
               "progress": False if args.no_progress else None}
     try:
         overrides = _overrides(args)
+        if not args.resume:  # a run's saved config has its recipe merged into train already
+            refuse_shadowed(load_config(args.profile, overrides), args.model, overrides)
         if args.also_on and (args.cv or not args.grid):
             raise ConfigError("--also-on scores the runs of --grid (without --cv)")
         if args.resume:
