@@ -49,7 +49,7 @@ sensor:
   edge_jump: 0.5
 encoding:
   height: 16
-  width: 512
+  width: 256
   fov_up: 2.0
   fov_down: -24.9
   max_range: 40.0
@@ -87,6 +87,7 @@ train:
   mirror_aug: true
   skips:
   - 1
+  skips_in_range: false
   yaw_aug: 0.0
   val_fraction: 0.1
   standardize: true
@@ -168,10 +169,16 @@ curve:
   seeds:
   - 0
   - 1
-  steps: 1600
+  steps: 2790
   report: docs/results/curve
   notebook_trains: false
 recipes:
+  deeppco:
+    batch_size: 16
+  deeppco_single_branch:
+    batch_size: 16
+  deeppco_augmented:
+    batch_size: 16
   two_stream:
     reverse_aug: false
   resnet18:
