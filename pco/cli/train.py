@@ -3,8 +3,8 @@
     python -m pco train --model deeppco --profile quick
     python -m pco train --resume latest --epochs 30          # continue, or train on further
     python -m pco train --model deeppco --cv 8 --grid lr=1e-4,5e-4
-    python -m pco train --model two_stream --grid reverse_aug=true,false --seeds 0 1
-    python -m pco train --model deeppco --grid batch_size=16,32 --seeds 0 1 2 --also-on 11 12
+    python -m pco train --model two_stream --grid recipes.two_stream.reverse_aug=true,false
+    python -m pco train --model deeppco --grid recipes.deeppco.batch_size=16,32 --also-on 11 12
     torchrun --nproc_per_node 4 -m pco train --model deeppco --profile paper
 
 The dataset and its encoded cache are made first when missing (``pco.training_data``),
