@@ -22,6 +22,7 @@ from typing import Any
 
 import yaml
 
+from pco.data_config import DataConfig, SensorConfig
 from pco.study_config import CurveConfig, PriorConfig, RobustnessConfig
 
 PROFILES_DIR = Path(__file__).parent / "profiles"
@@ -50,53 +51,6 @@ def relative_path(path) -> str:
 
 class ConfigError(ValueError):
     """A profile file, an override or an environment variable holds a bad value."""
-
-
-@dataclass
-class DataConfig:
-    sequences: list[str] = field(default_factory=lambda: [f"{i:02d}" for i in range(11)])
-    train: list[str] = field(
-        default_factory=lambda: ["00", "01", "02", "03", "05", "06", "07", "08", "09"]
-    )  # the paper's split (Section V-A)
-    test: list[str] = field(default_factory=lambda: ["04", "10"])
-    # training drives held out whole to choose on (splits.validation_split); []: the tails
-    val: list[str] = field(default_factory=list)
-    frames: int = 200  # frames per synthetic sequence (real KITTI: all of them)
-    kitti_root: str | None = None  # real KITTI (PCO_KITTI_ROOT); None -> synthetic
-    synthetic_root: str | None = None  # None -> <project>/data/synthetic-<profile>
-    seed: int = 0  # the synthetic world's seed
-
-
-@dataclass
-class SensorConfig:
-    """The simulated HDL-64E S2 and its errors (``pco.data.lidar``; sources in its docstring).
-
-    Velodyne's data sheet gives the geometry, the range accuracy (< 2 cm, 1 sigma) and the
-    reach (50 m on 10 %-reflective pavement, 120 m on cars and foliage); the per-laser
-    residuals are what a factory calibration (one vertical, rotational and distance
-    correction per laser, the manual's db.xml) leaves behind.
-    """
-
-    beams: int = 64
-    fov_up: float = 2.0  # deg, the top beam
-    fov_down: float = -24.9  # deg, the bottom beam
-    azimuth_steps: int = 2048  # rays per beam per sweep
-    max_range: float = 120.0  # m
-    range_noise: float = 0.02  # m, 1 sigma per return (data sheet: < 2 cm)
-    dropout: float = 0.05  # fraction of returns lost at random
-    rate_hz: float = 10.0  # sweeps per second
-    motion_distortion: bool = False  # rolling-shutter-like sweep during motion
-    # per-laser calibration residuals of one unit (fixed for every drive: KITTI had one car)
-    elevation_error: float = 0.05  # deg, 1 sigma, each laser's true minus believed elevation
-    azimuth_error: float = 0.05  # deg, 1 sigma, each laser's rotational residual
-    range_bias: float = 0.02  # m, 1 sigma, each laser's distance-correction residual
-    unit_seed: int = 64  # which unit: draws the residuals above
-    # returns lost when too little light comes back: a surface of reflectance rho seen at
-    # incidence cos returns up to detection_range * sqrt(rho (0.25 + 0.75 cos) / 0.1)
-    detection_range: float = 50.0  # m, for 10 % reflectance head-on (data sheet: pavement)
-    # a beam that straddles a depth edge returns a range between the two surfaces
-    mixed_pixels: float = 0.5  # chance that the farther side of an edge returns mixed
-    edge_jump: float = 0.5  # m, the depth step counted as an edge
 
 
 @dataclass
@@ -192,6 +146,16 @@ class Config:
     def validates(self) -> bool:
         """Whether the trainings hold anything out to choose on (``data.val`` or the tails)."""
         return bool(self.data.val) or self.train.val_fraction > 0
+
+    @property
+    def held_out(self) -> list[str]:
+        """``data.held_out``'s drives that this data has (real KITTI: those up to 10)."""
+        return [s for s in self.data.held_out if not self.uses_real_kitti or int(s) <= 10]
+
+    @property
+    def drives(self) -> list[str]:
+        """Every drive to generate and encode: ``data.sequences``, then ``held_out``."""
+        return list(dict.fromkeys([*self.data.sequences, *self.held_out]))
 
     @property
     def data_root(self) -> Path:
@@ -298,6 +262,10 @@ def _validate(cfg: Config) -> None:
         (set(d.val) <= set(d.sequences), "data.val must be a subset of data.sequences"),
         (not set(d.val) & (set(d.train) | set(d.test)),
          "data.val must share no drive with data.train or data.test"),
+        (all(s.isdigit() for s in d.held_out) and (d.val or not d.held_out)
+         and not set(d.held_out) & {*d.train, *d.test, *d.val}, "data.held_out: sequence "
+         "numbers, with data.val (which picks the epoch), sharing no drive with it, data.train "
+         "or data.test"),
         (all(x > 0 for x in cfg.eval.segment_lengths), "eval.segment_lengths must be positive"),
         (cfg.sensor.beams >= 1 and cfg.sensor.azimuth_steps >= 8, "sensor.beams/azimuth_steps"),
         (cfg.curve.steps >= 1 and cfg.curve.seeds and cfg.curve.held_out
@@ -380,6 +348,7 @@ def training_identity(values: dict[str, Any]) -> dict[str, Any]:
     out = cfg.to_dict()
     for key in NOT_TRAINING:
         out.pop(key)
+    out["data"].pop("held_out")  # only scored on
     return out
 
 

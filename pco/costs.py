@@ -17,7 +17,7 @@ from pco.config import Config, for_model
 def frame_counts(cfg: Config) -> dict[str, int]:
     """Scans per sequence: counted where the data exist, the profile's frames where not yet."""
     out = {}
-    for seq in cfg.data.sequences:
+    for seq in cfg.drives:
         folder = Path(cfg.data_root) / "sequences" / seq / "velodyne"
         n = sum(1 for _ in folder.glob("*.bin")) if folder.is_dir() else 0
         out[seq] = n if (cfg.uses_real_kitti or n >= cfg.data.frames) else cfg.data.frames

@@ -117,7 +117,7 @@ def build_cache(cfg: Config, encoding: str = "panoramic", sequences=None, *, wor
                 corruption=None) -> dict[str, Path]:
     """Encode each sequence once (or reuse its complete cache); {sequence: .npy path}.
 
-    ``sequences`` defaults to ``cfg.data.sequences``; ``workers`` to every core (1 runs
+    ``sequences`` defaults to ``cfg.drives``; ``workers`` to every core (1 runs
     in this process); ``cache_dir`` to ``cfg.cache_dir``; ``progress`` (a bar per
     sequence encoded) to a terminal or Jupyter (``pco.progress``). ``corruption``: a
     ``pco.corruptions.Corruption`` applied to every scan before it is encoded (its own
@@ -129,7 +129,7 @@ def build_cache(cfg: Config, encoding: str = "panoramic", sequences=None, *, wor
         sequences = parse_sequences(sequences)
     workers = int(workers or os.cpu_count() or 1)
     out = {}
-    for sequence in sequences or cfg.data.sequences:
+    for sequence in sequences or cfg.drives:
         stem, ident = cache_stem(cfg, encoding, sequence, corruption)
         final = cache_dir / f"{stem}.npy"
         if not (final.is_file() and (cache_dir / f"{stem}.json").is_file()):

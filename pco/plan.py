@@ -214,7 +214,7 @@ def scans_to_simulate(cfg: Config, frames: dict[str, int]) -> int:
         return 0
     from pco.data.synthetic import MANIFEST
 
-    return sum(cfg.data.frames for seq in cfg.data.sequences
+    return sum(cfg.data.frames for seq in cfg.drives
                if not (Path(cfg.data_root) / "sequences" / seq / MANIFEST).is_file()
                or frames[seq] < cfg.data.frames)
 

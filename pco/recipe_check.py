@@ -69,7 +69,7 @@ def base_config(data_profile: str = "quick", recipe_profile: str = "paper",
     out.train.num_workers = 0  # the CPU's two cores go to the training itself
     out.recipes = {}
     out.data.train = [s for s in drives if s not in held]
-    out.data.val = []  # the held-out drives are predicted after training (data.test)
+    out.data.val = out.data.held_out = []  # its held-out drives are predicted (data.test)
     out.data.sequences = [*out.data.train, *held]
     out.data.test = held  # predicted after training; chosen on nothing
     out.data.synthetic_root = str(cfg.data_root)  # the data profile's drives, not a new set

@@ -71,6 +71,29 @@ def versus_floor(table, sequence: str) -> str:
             f"{below} of the {len(nets)} get below that floor.")
 
 
+def held_out(validation, drives, val) -> str:
+    """DeepPCO (the mean of its seeds) on the whole held-out drives against the mean-motion
+    predictor and the other networks (``table_i_validation``'s ``held out`` columns; ``drives``
+    those of ``held_out_drives``), then on the pooled pairs of ``val``, which pick the epochs."""
+    from pco.learned_prior import ordinal
+
+    col = "held out: t_rel (m)"
+    mean = [r for r in validation.index if str(r).startswith("DeepPCO, mean of")]
+    if col not in validation.columns or not mean:
+        raise VerdictError(f"validation table has no {col!r} column or DeepPCO mean row")
+    floor_row = _floor_row(validation)
+    d, floor = validation.loc[mean[0], col], validation.loc[floor_row, col]
+    nets = [n for n in NETWORKS if n in validation.index and n != "DeepPCO"]
+    rank = 1 + sum(validation.loc[n, col] < d for n in nets)
+    place = "the best" if rank == 1 else f"the {ordinal(rank)}"
+    v, v_floor = (validation.loc[r, "val: t_rel (m)"] for r in (mean[0], floor_row))
+    return (f"On {len(drives)} drives held out from every training ({', '.join(drives)}), "
+            f"whole, {mean[0]} has t_rel {d:.3f} m, {change(d, floor)} the mean-motion "
+            f"predictor's {floor:.3f} m, {place} of the {len(nets) + 1} networks; on the pooled "
+            f"pairs of {' and '.join(val)} alone, which pick each run's epoch, {v:.3f} m, "
+            f"{change(v, v_floor)} its {v_floor:.3f} m.")
+
+
 def test_drive(drives, halves, sequence: str) -> str:
     """How a test drive differs from the training drives (``drives.csv``) and where DeepPCO's
     forward motion goes wrong on it (``test_drive_halves.csv``)."""
@@ -242,6 +265,10 @@ def summary(folder: Path) -> list[str]:
     test = [str(s).zfill(2) for s in cfg["data"]["test"]]
     table_i = read("table_i").set_index("model")
     lines = [" ".join(versus_floor(table_i, s) for s in test)]
+    if (tables / "held_out_drives.csv").is_file():
+        drives = [str(s).zfill(2) for s in read("held_out_drives").columns[1:]]
+        val = [str(s).zfill(2) for s in cfg["data"]["val"]]
+        lines.append(held_out(read("table_i_validation").set_index("model"), drives, val))
     if (tables / "drives.csv").is_file() and (tables / "test_drive_halves.csv").is_file():
         lines.append("Why: " + " ".join(test_drive(read("drives"), read("test_drive_halves"), s)
                                         for s in test))

@@ -125,7 +125,8 @@ def test_the_training_identity_changes_with_training_settings_only():
     assert not set(NOT_TRAINING) & set(base) and {"train", "model", "encoding", "data"} <= set(base)
     for section, key, value in (("robustness", "noise", [0.05]), ("prior", "skips", [1, 4]),
                                 ("eval", "icp_voxel_size", 0.5), ("curve", "steps", 7),
-                                ("tables", "subnetworks_alone", True)):
+                                ("tables", "subnetworks_alone", True),
+                                ("data", "held_out", ["11"])):  # scored on, never trained on
         changed = {**values, section: {**values[section], key: value}}
         assert training_identity(changed) == base, section  # a study level: no retraining
     for section, key, value in (("train", "lr", 2e-4), ("model", "width", 0.5),
@@ -204,6 +205,13 @@ CURVE = "curve.steps, curve.seeds, curve.held_out and curve.pairs must be given 
     ({"data.val": ["04"]}, "data.val must share no drive with data.train or data.test"),
     ({"data.val": ["00", "04", "10"]},  # every drive: a subset, but not a held-out one
      "data.val must share no drive with data.train or data.test"),
+    ({"data.held_out": ["11"]}, "data.held_out: sequence numbers, with data.val \\(which picks the epoch\\), sharing no drive with it, data.train or data.test"),  # tiny has no data.val
+    ({"data.sequences": ["00", "04", "08", "10"], "data.val": ["08"], "data.held_out": ["08"]},
+     "data.held_out: sequence numbers, with data.val \\(which picks the epoch\\), sharing no drive with it, data.train or data.test"),
+    ({"data.sequences": ["00", "04", "08", "10"], "data.val": ["08"], "data.held_out": ["04"]},
+     "data.held_out: sequence numbers, with data.val \\(which picks the epoch\\), sharing no drive with it, data.train or data.test"),
+    ({"data.sequences": ["00", "04", "08", "10"], "data.val": ["08"], "data.held_out": ["1a"]},
+     "data.held_out: sequence numbers, with data.val \\(which picks the epoch\\), sharing no drive with it, data.train or data.test"),
     ({"model.width": 0}, "model.width must be positive"),
     ({"train.amp": 1}, r"override.train.amp: expected true/false, got 1"),
     ({"train.epochs": True}, r"override.train.epochs: expected a number, got True"),
@@ -331,3 +339,14 @@ def test_a_profile_validates_on_held_out_drives_or_tails():
     assert not load_config("tiny", {"train.val_fraction": 0.0}).validates
     assert load_config("tiny", {"train.val_fraction": 0.0, "data.sequences": ["00", "04", "08", "10"],
                                 "data.val": ["08"]}).validates
+
+
+def test_the_held_out_drives_are_generated_beside_kittis_and_only_where_they_exist(monkeypatch):
+    monkeypatch.delenv("PCO_KITTI_ROOT", raising=False)
+    cfg = load_config("quick")
+    assert cfg.held_out == ["11", "12", "13", "14", "16", "17", "18"]
+    assert cfg.drives == [f"{i:02d}" for i in range(11)] + cfg.held_out
+    assert not set(cfg.held_out) & {*cfg.data.train, *cfg.data.val, *cfg.data.test}
+    monkeypatch.setenv("PCO_KITTI_ROOT", "/nonexistent/kitti")  # no ground truth past 10
+    real = load_config("quick", {"data.held_out": ["11", "10"], "data.test": ["04"]})
+    assert real.held_out == ["10"] and real.drives == [f"{i:02d}" for i in range(11)]

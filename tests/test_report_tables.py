@@ -39,6 +39,61 @@ def test_the_validation_table_measures_each_model_against_the_mean_motion_floor(
     assert df.index.name == "model"
 
 
+def _held(t_rel, drives, r_rel=0.2):
+    return {"t_rel_m": t_rel, "r_rel_deg": r_rel, "drives": drives}
+
+
+def test_the_held_out_columns_are_the_mean_of_each_drive_against_the_floor_on_the_same():
+    from pco.held_out import HELD_OUT
+
+    validation = {"mean_motion": [{**_val(0.20), HELD_OUT: _held(0.25, {"08": 0.2, "11": 0.3})}],
+                  "deeppco": [{**_val(0.15), HELD_OUT: _held(0.10, {"08": 0.05, "11": 0.15}, 0.1)},
+                              {**_val(0.25), HELD_OUT: _held(0.20, {"08": 0.15, "11": 0.25}, 0.3)}],
+                  "two_stream": [{**_val(0.30), HELD_OUT: _held(0.30, {"08": 0.1, "11": 0.5})}]}
+    df = report_tables.validation_table(validation, "DeepPCO, mean of 2 seeds")
+    held, vs = df["held out: t_rel (m)"], df["held out vs mean motion (%)"]
+    np.testing.assert_allclose(held.to_numpy(dtype=float), [0.25, 0.10, 0.15, 0.30])
+    # 100 (t_rel / 0.25 - 1), the floor on the same drives, not the pooled 0.20
+    np.testing.assert_allclose(vs.to_numpy(dtype=float), [0.0, -60.0, -40.0, 20.0], atol=1e-9)
+    assert df.loc["DeepPCO, mean of 2 seeds", "held out: r_rel (deg)"] == pytest.approx(0.2)
+    assert df.loc["DeepPCO", "t_rel vs mean motion (%)"] == pytest.approx(-25.0)  # pooled: kept
+    drives = report_tables.held_out_drives_table(validation, "DeepPCO, mean of 2 seeds")
+    assert list(drives.columns) == ["08", "11"] and drives.index.name == "t_rel (m) on"
+    assert list(drives.index) == ["Mean motion (training mean)", "DeepPCO, mean of 2 seeds",
+                                  "Two-stream"]
+    np.testing.assert_allclose(drives.to_numpy(dtype=float), [[0.2, 0.3], [0.1, 0.2], [0.1, 0.5]])
+    no_more = report_tables.validation_table({m: [{"val": r[0]["val"]}] for m, r in
+                                              validation.items()}, "DeepPCO, mean of 1 seeds")
+    assert not any(c.startswith("held out") for c in no_more.columns)
+
+
+def test_the_held_out_verdict_ranks_deeppcos_mean_on_the_held_out_drives():
+    from pco.verdicts import held_out
+
+    table = pd.DataFrame({"val: t_rel (m)": [0.20, 0.11, 0.12, 0.18, 0.15],
+                          "held out: t_rel (m)": [0.25, 0.16, 0.10, 0.20, 0.125]},
+                         index=["Mean motion (training mean)", "DeepPCO",
+                                "DeepPCO, mean of 3 seeds", "Two-stream", "ResNet18"])
+    line = held_out(table, ["08", "09", "11"], ["08", "09"])
+    assert line == ("On 3 drives held out from every training (08, 09, 11), whole, DeepPCO, mean "
+                    "of 3 seeds has t_rel 0.100 m, 60 % below the mean-motion predictor's 0.250 m, "
+                    "the best of the 3 networks; on the pooled pairs of 08 and 09 alone, which "
+                    "pick each run's epoch, 0.120 m, 40 % below its 0.200 m.")
+    table.loc["ResNet18", "held out: t_rel (m)"] = 0.05
+    assert "the 2nd of the 3 networks" in held_out(table, ["08", "09", "11"], ["08", "09"])
+
+
+def test_the_readme_heading_names_both_readings_of_the_held_out_drives(tmp_path):
+    from pco.report.publishing import validation_heading
+
+    (tmp_path / "config.yaml").write_text("data: {val: ['08', '09'], held_out: ['11', '12']}\n")
+    assert validation_heading(tmp_path) == ("Held-out drives: 08 and 09 (`val:`, pooled), and "
+                                            "those with 11, 12 (`held out:`, each drive's own, "
+                                            "their mean)")
+    (tmp_path / "config.yaml").write_text("data: {val: ['08'], held_out: ['11'], kitti_root: /k}\n")
+    assert validation_heading(tmp_path) == "Held-out drives 08"  # KITTI has no poses of 11
+
+
 def _truth_and_prediction():
     """4 pairs: forward 1, 1, 2, 2 m; DeepPCO 0.2 m long then exact, then 0.5 m short twice,
     with lateral errors that average 0 in the first half and 0.1 m in the second."""

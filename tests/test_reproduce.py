@@ -288,6 +288,36 @@ def test_table_ii_rows_are_the_deeppco_heads(results, home, monkeypatch):
                 assert df.loc[DISPLAY[head], f"{seq}: {column}"] == pytest.approx(mean)
 
 
+def test_a_run_is_scored_on_each_held_out_drive_whole_as_on_a_test_drive(results, home,
+                                                                         monkeypatch):
+    """``pco.held_out`` on the tiny DeepPCO run, its test drives taken as held-out ones: each
+    drive's t_rel is the test evaluation's there, Table II's heads score their own output, and
+    the cache answers only for the same drives."""
+    from pco import experiments as ex
+    from pco.config import load_config
+    from pco.held_out import evaluate_held_out
+
+    cfg = _tiny_in(home, monkeypatch)
+    held = load_config("tiny", {"data.val": ["04"], "data.held_out": ["10"], "data.test": []})
+    run, done = ex.run_status(cfg, "deeppco", cfg.train.seed)
+    assert done
+    for model in ("deeppco", "translation_subnet"):
+        scores, tested = evaluate_held_out(held, model, run), ex.evaluate_run(cfg, model, run)
+        assert list(scores["drives"]) == ["04", "10"]
+        for seq in ("04", "10"):
+            assert scores["drives"][seq] == pytest.approx(tested[seq]["t_rel_m"], abs=1e-5)
+        assert scores["t_rel_m"] == pytest.approx(np.mean([tested[s]["t_rel_m"] for s in
+                                                           ("04", "10")]))
+        assert scores["r_rel_deg"] == pytest.approx(np.mean([tested[s]["r_rel_deg"] for s in
+                                                             ("04", "10")]))
+    assert (run / "eval-held_out.json").is_file() and (run / "eval-held_out-translation_subnet.json"
+                                                       ).is_file()
+    assert evaluate_held_out(held, "translation_subnet", run) != evaluate_held_out(held, "deeppco",
+                                                                                   run)
+    swapped = load_config("tiny", {"data.val": ["10"], "data.held_out": ["04"], "data.test": []})
+    assert list(evaluate_held_out(swapped, "deeppco", run)["drives"]) == ["10", "04"]
+
+
 def test_table_iii_is_the_single_branch_seeds_against_table_iis_runs(results, home,
                                                                     monkeypatch):
     from pco import experiments as ex

@@ -496,6 +496,16 @@ def test_grid_scored_also_on_more_held_out_drives(tmp_path, capsys):
     assert lines[-1]["best"]["t_rel_m"] == min(r["t_rel_m"] for r in runs)
     assert "held-out drives 01, 02" in (folder / "compare.md").read_text()
     capsys.readouterr()
+    # a profile's own data.held_out is what the grid is scored on without --also-on
+    assert cli(["--profile", "tiny", "--model", FAST, *data, "data.held_out=[02]", "--grid",
+                "lr=1e-4", "--max-steps", "2", "--epochs", "1", "--runs-dir",
+                str(tmp_path / "own"), "--no-progress"]) == 0
+    (own,) = (tmp_path / "own").glob("*-compare")
+    (run,) = [json.loads(x) for x in (own / "cv.jsonl").read_text().splitlines()
+              if "drives" in x]
+    assert list(run["drives"]) == ["01", "02"]
+    assert run["drives"]["02"] == pytest.approx(runs[0]["drives"]["02"], abs=1e-5)  # same run
+    capsys.readouterr()
     for extra, message in ((["--also-on", "00"], "not held out"),
                            (["--also-on", "02", "--cv", "2"], "without --cv")):
         assert cli(["--profile", "tiny", "--model", FAST, *data, "--grid", "lr=1e-4,5e-4",

@@ -36,7 +36,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         cfg = load_config(args.profile)
-        sequences = parse_sequences(args.sequences) if args.sequences else cfg.data.sequences
+        sequences = parse_sequences(args.sequences) if args.sequences else cfg.drives
         ensure_dataset(cfg, progress=True)
         for encoding in ENCODINGS if args.encoding == "all" else [args.encoding]:
             stems = {s: cache_stem(cfg, encoding, s)[0] for s in sequences}

@@ -64,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
         cfg = load_config(args.profile)
         root = Path(args.root or cfg.data.synthetic_root
                     or work_root() / "data" / f"synthetic-{cfg.name}")
-        sequences = parse_sequences(args.sequences) if args.sequences else cfg.data.sequences
+        sequences = parse_sequences(args.sequences) if args.sequences else cfg.drives
         frames = cfg.data.frames if args.frames is None else args.frames
         seed = cfg.data.seed if args.seed is None else args.seed
         simulate(root, sequences=sequences, frames=frames, sensor=cfg.sensor, seed=seed,

@@ -61,6 +61,7 @@ def curve_config(cfg: Config) -> Config:
     drives = curve_drives(cfg)
     out.data.train, out.data.sequences, out.data.test = drives, drives, []
     out.data.val = []  # each point holds out its own tail (split_for); 08 and 09 score it
+    out.data.held_out = []
     if not cfg.uses_real_kitti:
         out.data.frames = curve_frames(cfg)
         out.data.synthetic_root = str(work_root() / "data" / f"synthetic-{cfg.name}-curve")
@@ -72,7 +73,7 @@ def scoring_config(cfg: Config) -> Config:
     out = copy.deepcopy(cfg)
     out.data.sequences = out.data.test = list(cfg.curve.held_out)
     out.data.train = []  # nothing trains from it; only these drives are made if missing
-    out.data.val = []
+    out.data.val = out.data.held_out = []
     return out
 
 

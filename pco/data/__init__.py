@@ -14,7 +14,7 @@ def ensure_dataset(cfg, progress: bool | None = None):
     """
     root = cfg.data_root
     if cfg.uses_real_kitti:
-        missing = [s for s in cfg.data.sequences if not (root / "sequences" / s / "velodyne").is_dir()]
+        missing = [s for s in cfg.drives if not (root / "sequences" / s / "velodyne").is_dir()]
         if missing:
             raise KittiError(
                 f"PCO_KITTI_ROOT={root}: sequences {', '.join(missing)} are missing "
@@ -23,7 +23,7 @@ def ensure_dataset(cfg, progress: bool | None = None):
         return root
     from pco.data.synthetic import simulate
 
-    simulate(root, sequences=cfg.data.sequences, frames=cfg.data.frames, sensor=cfg.sensor,
+    simulate(root, sequences=cfg.drives, frames=cfg.data.frames, sensor=cfg.sensor,
              seed=cfg.data.seed, progress=progress)
     return root
 

@@ -43,7 +43,7 @@ except ImportError:  # Windows: no lock; do not generate one root from two proce
     fcntl = None
 from scipy.spatial.transform import Rotation
 
-from pco.config import SensorConfig
+from pco.data_config import SensorConfig
 from pco.data.kitti import (camera_to_velodyne, read_poses, velodyne_to_camera, write_calib,
                             write_poses, write_scan)
 from pco.data.lidar import DriveStyle, Lidar, procedural_drive

@@ -6,6 +6,7 @@ from __future__ import annotations
 from datetime import datetime
 from pathlib import Path
 
+from pco import held_out
 from pco.config import relative_path
 from pco.report.files import atomic_text
 from pco.verdicts import bullet_block, summary
@@ -71,17 +72,26 @@ def claims_part(table) -> list[str]:
 
 def validation_name(cfg) -> str:
     """What the trainings hold out to choose on, in a few words ('' for nothing)."""
+    if cfg.held_out:
+        return f"{len(held_out.drives(cfg))} held-out drives"
     if cfg.data.val:
         return f"held-out drives {' and '.join(cfg.data.val)}"
     return "validation tails" if cfg.train.val_fraction > 0 else ""
 
 
 def validation_text(cfg) -> str:
-    """One sentence on what the validation set is and what it can see."""
+    """What the validation set is and what it can see, in a sentence or three."""
     if cfg.data.val:
-        return (f"Whole drives {', '.join(cfg.data.val)} of the training set, never trained on "
+        text = (f"Whole drives {', '.join(cfg.data.val)} of the training set, never trained on "
                 f"(`data.val`): streets and speeds the networks have not seen, as on a test "
-                "drive; each run's best epoch was chosen on them.")
+                "drive; each run's best epoch was chosen on them. `val:` pools their pairs.")
+        if cfg.held_out:
+            text += (f" `held out:` is the mean over them and {len(cfg.held_out)} more drives of "
+                     f"the synthetic world ({', '.join(cfg.held_out)}, `data.held_out`), never "
+                     "trained on nor chosen on, of each drive's own t_rel and r_rel: two drives "
+                     f"cannot tell settings a few per cent apart, {len(held_out.drives(cfg))} "
+                     "can (`pco.held_out`).")
+        return text
     return (f"The last {cfg.train.val_fraction:.0%} of each training drive, held out from "
             "training: the same streets and speeds as the training pairs, so they measure "
             "fit more than generalisation.")
@@ -140,6 +150,10 @@ def write_report(cfg, out: Path, tables: dict, minutes: float, device: str,
             validation_text(cfg) + " The mean-motion predictor outputs the mean relative pose "
             "of the training pairs. The test drives below were never used to decide anything.",
             "", md(tables["table_i_validation"]), ""]
+        if "held_out_drives" in tables:
+            parts += ["Each held-out drive's t_rel (m), each model the mean of its seeds, with "
+                      "its forward motion in the drives table below:", "",
+                      md(tables["held_out_drives"]), ""]
     parts += [
         "## Table I: per-frame relative pose RMSE on the test sequences", "",
         "Ours (the mean-motion predictor always outputs the training pairs' mean relative pose; "

@@ -160,7 +160,7 @@ def build_caches(cfg) -> None:
     from pco.models import ENCODING
 
     for encoding in sorted(set(ENCODING.values())):
-        build_cache(cfg, encoding, cfg.data.sequences, progress=True)
+        build_cache(cfg, encoding, cfg.drives, progress=True)
 
 
 def _seeded(cfg, seed: int):
@@ -188,13 +188,15 @@ class Scores:
     table2: dict  # Tables II and III: model -> [per seed, sequence -> metrics]
     icp: dict  # KISS-ICP: sequence -> metrics
     mean_motion: dict  # the mean-motion predictor: sequence -> metrics
-    validation: dict | None  # model -> [per seed {"val": metrics}] on the validation tails
+    # model -> [per seed {"val": metrics, "held_out": means}] on the validation set
+    validation: dict | None
 
 
 def evaluate_all(cfg, runs: list[tuple[str, int]], run_dirs: dict) -> Scores:
     """Every run on the test drives (and its validation tails), Table II's heads of the
     DeepPCO runs, KISS-ICP and the mean-motion predictor."""
     from pco import experiments as ex
+    from pco.held_out import HELD_OUT, evaluate_held_out, mean_motion_scores
 
     evaluated, validated = {}, {}
     per_seed = (*ex.TABLE_II_MODELS, "deeppco", "deeppco_single_branch")
@@ -206,6 +208,8 @@ def evaluate_all(cfg, runs: list[tuple[str, int]], run_dirs: dict) -> Scores:
         evaluated[model, seed] = ex.evaluate_run(scfg, model, run)
         if cfg.validates:
             validated[model, seed] = {ex.VALIDATION: ex.evaluate_validation(scfg, model, run)}
+        if cfg.held_out:  # data.val and the further drives, each whole
+            validated[model, seed][HELD_OUT] = evaluate_held_out(scfg, model, run)
     results = {m: evaluated[m, cfg.train.seed] for m in ex.TABLE_I_MODELS}
     table2 = {m: [evaluated[m, s] for s in cfg.train.seeds] for m in per_seed}
     icp = ex.icp_results(cfg, progress=True)
@@ -218,6 +222,8 @@ def evaluate_all(cfg, runs: list[tuple[str, int]], run_dirs: dict) -> Scores:
         validation.update({m: [validated[m, s] for s in cfg.train.seeds]
                            for m in ex.TABLE_II_MODELS})
         validation["mean_motion"] = [{ex.VALIDATION: ex.mean_motion_validation(cfg)}]
+        if cfg.held_out:
+            validation["mean_motion"][0][HELD_OUT] = mean_motion_scores(cfg)
     return Scores(results, table2, icp, mean_motion, validation)
 
 

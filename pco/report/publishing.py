@@ -50,8 +50,12 @@ def validation_heading(folder: Path) -> str:
     import yaml
 
     config = Path(folder) / "config.yaml"
-    held = (yaml.safe_load(config.read_text()) or {}).get("data", {}).get("val") \
-        if config.is_file() else None
+    data = (yaml.safe_load(config.read_text()) or {}).get("data", {}) if config.is_file() else {}
+    held = data.get("val")
+    more = [s for s in data.get("held_out") or () if not data.get("kitti_root") or int(s) <= 10]
+    if held and more:
+        return (f"Held-out drives: {' and '.join(held)} (`val:`, pooled), and those with "
+                f"{', '.join(more)} (`held out:`, each drive's own, their mean)")
     return f"Held-out drives {' and '.join(held)}" if held else "Validation tails"
 
 

@@ -1,5 +1,5 @@
-"""The report's tables: Table I-III and the KITTI metric beside the paper's, the validation
-tails' Table I, the test drives' halves and every drive's motion and coverage (the
+"""The report's tables: Table I-III and the KITTI metric beside the paper's, Table I on the
+validation set and its held-out drives, the test drives' halves and every drive's motion and coverage (the
 formatting is ``pco.tables``)."""
 
 from __future__ import annotations
@@ -13,12 +13,14 @@ def write_tables(cfg, out: Path, results: dict, table2: dict, icp: dict, mean_mo
 
     ``table2`` holds every DeepPCO seed (``"deeppco"``) and its two heads; Table I shows
     DeepPCO's first seed like every other model's single run, and the mean of its seeds.
-    ``validation``: model -> [per seed {"val": metrics}], the validation tails' Table I.
+    ``validation``: model -> [per seed {"val": metrics, "held_out": means}], Table I on the
+    validation set (and each held-out drive's, ``held_out_drives``).
     """
     from pco import paper
     from pco.ablations import mean_results
     from pco.claims import claims_table
     from pco.evaluate import COLLAPSE_RATIO
+    from pco.held_out import HELD_OUT
     from pco.tables import mark_collapsed, metrics_table, table_i, write_table
 
     label = lambda r: {paper.DISPLAY.get(k, k): v for k, v in r.items()}  # noqa: E731
@@ -48,6 +50,8 @@ def write_tables(cfg, out: Path, results: dict, table2: dict, icp: dict, mean_mo
     tables["claims"] = claims_table(results, table2, cfg.data.test)
     if validation:
         tables["table_i_validation"] = validation_table(validation, seeds_label)
+        if HELD_OUT in validation["mean_motion"][0]:
+            tables["held_out_drives"] = held_out_drives_table(validation, seeds_label)
     tables["test_drive_halves"] = halves_table(cfg, results["deeppco"])
     tables["drives"] = drives_table(cfg)
     for seeds_model in ("translation_subnet", "flownet_subnet"):
@@ -74,34 +78,76 @@ def table_iii(table2: dict):
 
 
 def validation_table(validation: dict, seeds_label: str):
-    """Table I on the validation tails, each model against the mean-motion predictor.
+    """Table I on the validation set, each model against the mean-motion predictor.
 
-    ``validation``: model -> [per seed {"val": metrics}]; DeepPCO gives its first seed and
-    the mean of its seeds. The column ``t_rel vs mean motion (%)`` is what every choice of
-    the profile is judged by (negative: below the mean-motion predictor).
+    ``validation``: model -> [per seed {"val": metrics, "held_out": means}]; DeepPCO gives
+    its first seed and the mean of its seeds. ``val`` pools the pairs of ``data.val`` (or of
+    the tails); ``held_out``, where a profile names more drives (``pco.held_out``), is the
+    mean over them and ``data.val`` of each drive's own t_rel. The columns ``... vs mean
+    motion (%)`` are what the profile's choices are judged by (negative: below the floor).
     """
+    import numpy as np
     import pandas as pd
 
     from pco import paper
     from pco.ablations import mean_results
+    from pco.held_out import HELD_OUT
     from pco.tables import TABLE_I
 
-    floor = validation["mean_motion"][0]["val"]["t_rel_m"]
+    def mean(per_seed):
+        out = mean_results({"m": per_seed}, sequences=["val"], metrics=TABLE_I)["m"]["val"]
+        if HELD_OUT in per_seed[0]:
+            out[HELD_OUT] = {k: float(np.mean([r[HELD_OUT][k] for r in per_seed]))
+                             for k in ("t_rel_m", "r_rel_deg")}
+        return out
+
     rows = {}
     for model, per_seed in validation.items():
         if model == "deeppco":
-            rows["DeepPCO"] = per_seed[0]["val"]
-            rows[seeds_label] = mean_results({"m": per_seed}, metrics=TABLE_I)["m"]["val"]
+            rows["DeepPCO"] = {**per_seed[0]["val"], HELD_OUT: per_seed[0].get(HELD_OUT)}
+            rows[seeds_label] = mean(per_seed)
         else:
             label = paper.DISPLAY.get(model, model)
             rows[label if len(per_seed) == 1 else f"{label}, mean of {len(per_seed)} seeds"] = (
-                mean_results({"m": per_seed}, metrics=TABLE_I)["m"]["val"])
-    df = pd.DataFrame({name: {"val: t_rel (m)": r["t_rel_m"],
-                              "val: t RMSE Euclidean (m)": r["t_rmse_m"],
-                              "val: r_rel (deg)": r["r_rel_deg"],
-                              "t_rel vs mean motion (%)": 100.0 * (r["t_rel_m"] / floor - 1.0)}
-                       for name, r in rows.items()}).T
+                mean(per_seed))
+    floor = mean(validation["mean_motion"])
+    table = {}
+    for name, r in rows.items():
+        table[name] = {"val: t_rel (m)": r["t_rel_m"], "val: t RMSE Euclidean (m)": r["t_rmse_m"],
+                       "val: r_rel (deg)": r["r_rel_deg"],
+                       "t_rel vs mean motion (%)": 100.0 * (r["t_rel_m"] / floor["t_rel_m"] - 1)}
+        if r.get(HELD_OUT):
+            h, f = r[HELD_OUT], floor[HELD_OUT]
+            table[name].update({"held out: t_rel (m)": h["t_rel_m"],
+                                "held out: r_rel (deg)": h["r_rel_deg"],
+                                "held out vs mean motion (%)": 100.0 * (h["t_rel_m"] / f["t_rel_m"]
+                                                                        - 1.0)})
+    df = pd.DataFrame(table).T
     df.index.name = "model"
+    return df
+
+
+def held_out_drives_table(validation: dict, seeds_label: str):
+    """Each drive of the validation table's ``held out`` columns: t_rel (m) of each model
+    (mean of its seeds) and of the mean-motion predictor, so that one hard drive shows."""
+    import numpy as np
+    import pandas as pd
+
+    from pco import paper
+    from pco.held_out import HELD_OUT
+
+    rows = {}
+    for model, per_seed in validation.items():
+        label = paper.DISPLAY.get(model, model)
+        if model == "deeppco":
+            label = seeds_label
+        elif len(per_seed) > 1:
+            label = f"{label}, mean of {len(per_seed)} seeds"
+        drives = per_seed[0][HELD_OUT]["drives"]
+        rows[label] = {s: float(np.mean([r[HELD_OUT]["drives"][s] for r in per_seed]))
+                       for s in drives}
+    df = pd.DataFrame(rows).T
+    df.index.name = "t_rel (m) on"
     return df
 
 
@@ -149,11 +195,11 @@ def drives_table(cfg):
     from pco.experiments import relative_targets
 
     rows = {}
-    for seq in cfg.data.sequences:
+    for seq in cfg.drives:
         motion = relative_targets(cfg, seq)[:, 0]
         filled = _coverage(cfg, seq)
         split = ("test" if seq in cfg.data.test else "held out" if seq in cfg.data.val
-                 else "train")
+                 else "held out, scored only" if seq in cfg.held_out else "train")
         rows[seq] = {"split": split,
                      "forward motion (m/frame)": float(motion.mean()),
                      "min pixels with a return (%)": 100.0 * float(filled.min()),
