@@ -158,6 +158,10 @@ def test_a_recipe_overrides_a_model_defined_by_its_training():
 CURVE = "curve.steps, curve.seeds, curve.held_out and curve.pairs must be given and positive"
 
 
+HELD_OUT = ("data.held_out: sequence numbers, with data.val \\(which picks the epoch\\), "
+            "sharing no drive with it, data.train or data.test")
+
+
 @pytest.mark.parametrize("override,message", [
     ({"encoding.height": 0}, "encoding.height/width must be positive"),
     ({"encoding.width": 0}, "encoding.height/width must be positive"),
@@ -205,13 +209,13 @@ CURVE = "curve.steps, curve.seeds, curve.held_out and curve.pairs must be given 
     ({"data.val": ["04"]}, "data.val must share no drive with data.train or data.test"),
     ({"data.val": ["00", "04", "10"]},  # every drive: a subset, but not a held-out one
      "data.val must share no drive with data.train or data.test"),
-    ({"data.held_out": ["11"]}, "data.held_out: sequence numbers, with data.val \\(which picks the epoch\\), sharing no drive with it, data.train or data.test"),  # tiny has no data.val
+    ({"data.held_out": ["11"]}, HELD_OUT),  # tiny has no data.val
     ({"data.sequences": ["00", "04", "08", "10"], "data.val": ["08"], "data.held_out": ["08"]},
-     "data.held_out: sequence numbers, with data.val \\(which picks the epoch\\), sharing no drive with it, data.train or data.test"),
+     HELD_OUT),
     ({"data.sequences": ["00", "04", "08", "10"], "data.val": ["08"], "data.held_out": ["04"]},
-     "data.held_out: sequence numbers, with data.val \\(which picks the epoch\\), sharing no drive with it, data.train or data.test"),
+     HELD_OUT),
     ({"data.sequences": ["00", "04", "08", "10"], "data.val": ["08"], "data.held_out": ["1a"]},
-     "data.held_out: sequence numbers, with data.val \\(which picks the epoch\\), sharing no drive with it, data.train or data.test"),
+     HELD_OUT),
     ({"model.width": 0}, "model.width must be positive"),
     ({"train.amp": 1}, r"override.train.amp: expected true/false, got 1"),
     ({"train.epochs": True}, r"override.train.epochs: expected a number, got True"),
