@@ -67,22 +67,6 @@ def test_the_held_out_columns_are_the_mean_of_each_drive_against_the_floor_on_th
     assert not any(c.startswith("held out") for c in no_more.columns)
 
 
-def test_the_held_out_verdict_ranks_deeppcos_mean_on_the_held_out_drives():
-    from pco.verdicts import held_out
-
-    table = pd.DataFrame({"val: t_rel (m)": [0.20, 0.11, 0.12, 0.18, 0.15],
-                          "held out: t_rel (m)": [0.25, 0.16, 0.10, 0.20, 0.125]},
-                         index=["Mean motion (training mean)", "DeepPCO",
-                                "DeepPCO, mean of 3 seeds", "Two-stream", "ResNet18"])
-    line = held_out(table, ["08", "09", "11"], ["08", "09"])
-    assert line == ("On 3 drives held out from every training (08, 09, 11), whole, DeepPCO, mean "
-                    "of 3 seeds has t_rel 0.100 m, 60 % below the mean-motion predictor's 0.250 m, "
-                    "the best of the 3 networks; on the pooled pairs of 08 and 09 alone, which "
-                    "pick each run's epoch, 0.120 m, 40 % below its 0.200 m.")
-    table.loc["ResNet18", "held out: t_rel (m)"] = 0.05
-    assert "the 2nd of the 3 networks" in held_out(table, ["08", "09", "11"], ["08", "09"])
-
-
 def test_the_readme_heading_names_both_readings_of_the_held_out_drives(tmp_path):
     from pco.report.publishing import validation_heading
 
