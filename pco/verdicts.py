@@ -253,7 +253,7 @@ def robustness_short(rows, factor: float = 2.0) -> str:
 
 
 def summary(folder: Path) -> list[str]:
-    """3-6 lines for the top of REPORT.md and the README's results block, from a report
+    """3-7 lines for the top of REPORT.md and the README's results block, from a report
     folder's ``tables/*.csv`` and ``config.yaml``: what it shows, what not, and why."""
     import pandas as pd
     import yaml

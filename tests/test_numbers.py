@@ -70,7 +70,7 @@ def test_readme_results_block_is_the_committed_reports():
 
 def test_verdicts_in_readme_and_report_are_built_from_the_tables():
     lines = verdicts.summary(QUICK)
-    assert 3 <= len(lines) <= 6, lines
+    assert 3 <= len(lines) <= 7, lines  # one a topic: test drives, held-out drives, why, ...
     report = (QUICK / "REPORT.md").read_text()
     readme = README.read_text()
     for line in lines:

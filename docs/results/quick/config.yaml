@@ -26,6 +26,14 @@ data:
   val:
   - 08
   - 09
+  held_out:
+  - '11'
+  - '12'
+  - '13'
+  - '14'
+  - '16'
+  - '17'
+  - '18'
   frames: 200
   kitti_root: null
   synthetic_root: null
@@ -175,10 +183,13 @@ curve:
 recipes:
   deeppco:
     batch_size: 16
+    lr: 0.0006
   deeppco_single_branch:
     batch_size: 16
+    lr: 0.0006
   deeppco_augmented:
     batch_size: 16
+    lr: 0.0006
   two_stream:
     reverse_aug: false
   resnet18:
