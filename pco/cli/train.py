@@ -4,7 +4,7 @@
     python -m pco train --resume latest --epochs 30          # continue, or train on further
     python -m pco train --model deeppco --cv 8 --grid lr=1e-4,5e-4
     python -m pco train --model two_stream --grid recipes.two_stream.reverse_aug=true,false
-    python -m pco train --model deeppco --grid recipes.deeppco.batch_size=16,32 --also-on 11 12
+    python -m pco train --model deeppco --grid recipes.deeppco.lr=0.0003,0.0006 --seeds 0 1
     torchrun --nproc_per_node 4 -m pco train --model deeppco --profile paper
 
 The dataset and its encoded cache are made first when missing (``pco.training_data``),
@@ -49,7 +49,8 @@ def parser() -> argparse.ArgumentParser:
                    help="with --grid (no --cv): the seeds of each setting (default: --seed)")
     p.add_argument("--also-on", nargs="+", default=[], metavar="SEQ",
                    help="with --grid (no --cv): score each run also on these whole drives, "
-                        "never trained on (synthetic ids past 10 are more drives of the world)")
+                        "never trained on (synthetic ids past 10 are more drives of the world; "
+                        "default: the profile's data.held_out)")
     p.add_argument("--window", type=int, help="DeepVO: pairs per training sub-sequence")
     p.add_argument("--max-steps", type=int, help="optimizer steps per epoch at most (smoke runs)")
     p.add_argument("--runs-dir", help="where run folders go (default: <project>/runs)")
