@@ -32,15 +32,15 @@ def test_a_point_larger_than_its_drives_is_refused_by_name():
 
 
 def test_every_point_takes_the_same_steps_and_halves_at_the_same_fraction():
-    cfg = load_config("quick")  # DeepPCO at batch 16, 8 epochs halved after 5: 4 copies a pair
-    assert curve.schedule(cfg, 1393) == (8, 349, 5)  # quick's own run: 7 drives of 199 pairs
-    assert curve.schedule(cfg, 200) == (56, 50, 35)
-    assert curve.schedule(cfg, 3200) == (4, 698, 3)  # 3.5 epochs' steps over 4
+    cfg = load_config("quick")  # DeepPCO at batch 16, 6 epochs halved after 4: 4 copies a pair
+    assert curve.schedule(cfg, 1393) == (6, 349, 4)  # quick's own run: 7 drives of 199 pairs
+    assert curve.schedule(cfg, 200) == (42, 50, 28)
+    assert curve.schedule(cfg, 3200) == (3, 698, 2)  # 2.6 epochs' steps over 3
     for n in (100, 333, 1000, 5000):
         epochs, steps, lr_step = curve.schedule(cfg, n)
         assert abs(epochs * steps - cfg.curve.steps) < epochs  # equal compute, to an epoch
         assert steps <= -(-4 * n // 16)  # never more steps than an epoch has batches
-        assert lr_step == max(1, int(epochs * 5 / 8 + 0.5))
+        assert lr_step == max(1, int(epochs * 4 / 6 + 0.5))
 
 
 def test_the_curve_drives_leave_out_the_held_out_and_test_drives():

@@ -485,3 +485,13 @@ def test_the_readme_block_says_the_claims_and_the_held_out_drives(report):
                       "section):", "", *[f"- {s}" for s in said], "",
                       "Held-out drives 08 and 09 (what the choices are judged on):", "",
                       "| validation |"]) in text
+
+
+def test_the_report_header_names_deeppcos_epochs_where_its_recipe_differs_from_the_others():
+    from pco.report.document import epochs_line
+
+    assert epochs_line(load_config("tiny", {"train.epochs": 3})) == "3 epochs"
+    cfg = load_config("tiny", {"train.epochs": 3, "recipes": {"deeppco": {"epochs": 5}}})
+    assert epochs_line(cfg) == "DeepPCO 5 epochs, the others 3"
+    cfg = load_config("tiny", {"train.epochs": 3, "recipes": {"pointnet": {"epochs": 4}}})
+    assert epochs_line(cfg) == "DeepPCO 3 epochs, the others 3/4"

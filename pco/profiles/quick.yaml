@@ -39,7 +39,7 @@ model:
   # recipe"; measured at 16x512)
   translation: flownets_strided
 train:
-  epochs: 8
+  epochs: 8                         # the baselines'; the DeepPCO family's recipe below: 6
   batch_size: 32                    # more samples/s on a CPU than the paper's 8 (DeepPCO: 16, below)
   lr: 0.0003                        # 4x the paper's batch, 3x its rate (5e-4 diverged width-1 FlowNetS)
   lr_step: 5                        # halved once, for the last 3 epochs
@@ -60,17 +60,25 @@ tables:
 recipes:
   # the DeepPCO family at batch 16, twice the updates: nine held-out drives 0.117 m against
   # 0.127 at 32, ahead on all five seeds (paired t -4.27), 16x512; at 16x256 and batch 16 the
-  # rate 6e-4: 0.105 against 0.113 at 3e-4, ahead on all five (paired t -6.5; README, "Nine
+  # held-out rate 6e-4: 0.105 against 0.113 at 3e-4, ahead on all five (paired t -6.5); 6
+  # epochs halved after 4: 0.107 against 0.105 at 8 epochs halved after 5 (seeds 0-2, paired t
+  # 1.6: within their spread) for 0.7 of the time, which the budget needs (README, "Nine
   # held-out drives")
   deeppco:
     batch_size: 16
     lr: 0.0006
+    epochs: 6
+    lr_step: 4
   deeppco_single_branch:            # Table III: the same recipe as the two-branch model
     batch_size: 16
     lr: 0.0006
+    epochs: 6
+    lr_step: 4
   deeppco_augmented:                # notebook 08: DeepPCO's recipe with corruptions mixed in
     batch_size: 16
     lr: 0.0006
+    epochs: 6
+    lr_step: 4
   two_stream:
     reverse_aug: false              # held-out t_rel 0.170 m; with it 0.645, the zero prediction
   resnet18:
@@ -102,5 +110,5 @@ curve:
   held_out: ["08", "09"]
   pairs: [200, 400, 800, 1600, 3200]
   seeds: [0, 1]
-  steps: 2790                       # what quick's own DeepPCO takes (8 epochs of 1,393 pairs x 4 at batch 16)
+  steps: 2094                       # what quick's own DeepPCO takes (6 epochs of 1,393 pairs x 4 at batch 16)
   report: docs/results/curve        # committed

@@ -32,6 +32,19 @@ def recipes_markdown(cfg) -> str:
     return "\n".join(lines)
 
 
+def epochs_line(cfg) -> str:
+    """'8 epochs', or with per-model recipes 'DeepPCO 6 epochs, the others 8' (each model's in
+    the recipes' lines)."""
+    from pco import experiments as ex
+    from pco.config import for_model
+
+    own = for_model(cfg, "deeppco").train.epochs
+    others = {for_model(cfg, m).train.epochs for m in ex.TABLE_I_MODELS if m != "deeppco"}
+    if others == {own}:
+        return f"{own} epochs"
+    return f"DeepPCO {own} epochs, the others {'/'.join(map(str, sorted(others)))}"
+
+
 def flownet_markdown(starts: dict[str, list[str]] | None) -> list[str]:
     """One line per start of FlowNetS (pretrained from FILE, or from scratch) with the
     trainings that took it."""
@@ -127,7 +140,7 @@ def write_report(cfg, out: Path, tables: dict, minutes: float, device: str,
         "# DeepPCO reproduction report", "",
         f"Profile `{cfg.name}` on {data} at `{relative_path(cfg.data_root)}`; device {device}; "
         f"{cfg.encoding.height}x{cfg.encoding.width} panoramic images; networks at width "
-        f"{cfg.model.width:g}; {cfg.train.epochs} epochs; seeds {cfg.train.seeds}; "
+        f"{cfg.model.width:g}; {epochs_line(cfg)}; seeds {cfg.train.seeds}; "
         f"total {minutes:.1f} min"
         + (f" (this command; {reused[0]} of {reused[1]} trainings, and what was cached with "
            "them, reused from an earlier one)" if reused[0] else "")
