@@ -281,17 +281,23 @@ def summary(folder: Path) -> list[str]:
     if (tables / "robustness.csv").is_file():
         lines.append("Beyond the paper (08), the method whose t_rel doubles first, per "
                      f"corruption and drive: {robustness_short(read('robustness'))}")
+    lines.append(limits(cfg))
+    return lines
+
+
+def limits(cfg: dict) -> str:
+    """What a report's runs cannot show, from its config (a dict): the sizes and DeepPCO's
+    epochs against the paper's (Section V-B)."""
     real = bool(cfg["data"].get("kitti_root"))
     e, m = cfg["encoding"], cfg["model"]
-    lines.append(
-        "What it does not show: "
-        + ("" if real else "whether the paper's numbers hold on KITTI, because these are "
-           f"synthetic drives of {cfg['data']['frames']} scans, ")
-        + f"{e['height']}x{e['width']} images, networks at width {m['width']:g} and "
-        f"{cfg['train']['epochs']} epochs against the paper's 64x1800, width 1 and 30 epochs: "
-        "the orderings and the gaps to the mean-motion floor are this code on this data, "
-        "not the paper's values.")
-    return lines
+    epochs = (cfg.get("recipes") or {}).get("deeppco", {}).get("epochs", cfg["train"]["epochs"])
+    return ("What it does not show: "
+            + ("" if real else "whether the paper's numbers hold on KITTI, because these are "
+               f"synthetic drives of {cfg['data']['frames']} scans, ")
+            + f"{e['height']}x{e['width']} images, networks at width {m['width']:g} and "
+            f"{epochs} epochs of DeepPCO against the paper's 64x1800, width 1 and 30 epochs: "
+            "the orderings and the gaps to the mean-motion floor are this code on this data, "
+            "not the paper's values.")
 
 
 def _level(level, unit: str) -> str:

@@ -87,3 +87,13 @@ def test_a_corruption_that_improves_icp_is_said_so_per_drive():
     assert "(noise on 04)" in lines[1] and "points at the simulated world, not at ICP" in lines[1]
     short = verdicts.robustness_short(rows)
     assert short.startswith("noise: none on 04, KISS-ICP at 0.1 m on 10.")
+
+
+def test_the_limits_line_gives_deeppcos_own_epochs_where_its_recipe_sets_them():
+    from pco.config import load_config
+
+    cfg = load_config("quick").to_dict()
+    assert "and 6 epochs of DeepPCO against the paper's" in verdicts.limits(cfg)
+    cfg["recipes"].pop("deeppco")
+    assert "and 8 epochs of DeepPCO against" in verdicts.limits(cfg)
+    assert "synthetic drives of 200 scans" in verdicts.limits(cfg)
