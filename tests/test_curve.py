@@ -146,3 +146,13 @@ def test_a_curve_made_before_a_new_setting_is_not_stale_until_that_setting_chang
     changed = with_overrides(cfg, {"train.yaw_aug": 90.0})
     same = curve.same_identity(saved, curve.identity(changed))
     assert same == {**{k: True for k in same}, "training": False}
+
+
+def test_the_curves_schedule_is_what_fit_trains_though_quicks_recipe_sets_epochs():
+    from pco.config import for_model
+
+    ccfg = curve.curve_config(load_config("quick"))
+    ccfg.train.epochs, ccfg.train.lr_step = curve.schedule(load_config("quick"), 200)[::2]
+    trained = for_model(ccfg, "deeppco").train  # what fit applies before it trains
+    assert (trained.epochs, trained.lr_step) == (42, 28)
+    assert (trained.batch_size, trained.lr) == (16, 0.0006)  # the recipe, merged already

@@ -294,6 +294,15 @@ def test_a_finished_run_trains_further_with_fresh_adam_moments(data, tmp_path, c
     assert [r["epoch"] for r in read_metrics(run.dir)] == [1, 2]
 
 
+def test_resume_to_more_epochs_holds_where_the_models_recipe_sets_its_epochs(data, tmp_path):
+    cfg = _cfg(**{"recipes": {FAST: {"epochs": 1}}})
+    run = fit(cfg, FAST, runs_dir=tmp_path, progress=False, verbose=False)
+    assert [r["epoch"] for r in read_metrics(run.dir)] == [1]
+    assert cli(["--resume", "latest", "--runs-dir", str(tmp_path), "--epochs", "2",
+                "--no-progress"]) == 0
+    assert [r["epoch"] for r in read_metrics(run.dir)] == [1, 2]  # the recipe's 1 did not win
+
+
 def test_a_run_killed_in_its_first_epoch_is_replaced_not_left_beside(data, tmp_path,
                                                                     monkeypatch):
     from pco import experiments as ex

@@ -90,6 +90,9 @@ def main(argv: list[str] | None = None) -> int:
             run_dir = resolve_run(runs_dir, args.resume)
             cfg = load_config(str(run_dir / "config.yaml"), overrides)
             meta = json.loads((run_dir / "run.json").read_text())
+            recipe = cfg.recipes.get(meta["model"], {})
+            for key in recipe.keys() & {k[len("train."):] for k in overrides}:
+                recipe[key] = overrides[f"train.{key}"]  # asked for this run: the recipe follows
             run = fit(cfg, meta["model"], run_dir=run_dir, resume=True,
                       train_sequences=meta["train_sequences"], window=meta["window"],
                       split=Split.from_dict(meta["split"]), **common)

@@ -58,6 +58,7 @@ def curve_frames(cfg: Config) -> int:
 def curve_config(cfg: Config) -> Config:
     """The training config of every run: the profile's DeepPCO recipe on the curve drives."""
     out = copy.deepcopy(for_model(cfg, MODEL))
+    out.recipes = {}  # merged into train: fit must not apply it again over the curve's epochs
     drives = curve_drives(cfg)
     out.data.train, out.data.sequences, out.data.test = drives, drives, []
     out.data.val = []  # each point holds out its own tail (split_for); 08 and 09 score it
