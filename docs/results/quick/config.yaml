@@ -177,19 +177,25 @@ curve:
   seeds:
   - 0
   - 1
-  steps: 2790
+  steps: 2094
   report: docs/results/curve
   notebook_trains: false
 recipes:
   deeppco:
     batch_size: 16
     lr: 0.0006
+    epochs: 6
+    lr_step: 4
   deeppco_single_branch:
     batch_size: 16
     lr: 0.0006
+    epochs: 6
+    lr_step: 4
   deeppco_augmented:
     batch_size: 16
     lr: 0.0006
+    epochs: 6
+    lr_step: 4
   two_stream:
     reverse_aug: false
   resnet18:
