@@ -60,14 +60,14 @@ def scenario_root(cfg: Config, scenario: str) -> Path:
 def drives(cfg: Config, progress: bool = False) -> list[Drive]:
     """The study's drives: each ``prior.sequences`` drive at each skip, then each scenario
     (simulated here if missing, with the profile's sensor and seed)."""
-    from pco.data.synthetic import simulate
+    from pco.data.synthetic import simulate_scenarios
 
     out = [Drive(f"{seq}, every {ordinal(k)} scan" if k > 1 else f"{seq}, every scan", cfg, seq, k)
            for seq in cfg.prior.sequences for k in cfg.prior.skips]
-    for scenario in cfg.prior.scenarios:
-        root = scenario_root(cfg, scenario)
-        simulate(root, [cfg.prior.scenario_sequence], frames=cfg.prior.scenario_frames,
-                 sensor=cfg.sensor, seed=cfg.data.seed, scenario=scenario, progress=progress)
+    roots = {scenario: scenario_root(cfg, scenario) for scenario in cfg.prior.scenarios}
+    simulate_scenarios(roots, cfg.prior.scenario_sequence, frames=cfg.prior.scenario_frames,
+                       sensor=cfg.sensor, seed=cfg.data.seed, progress=progress)
+    for scenario, root in roots.items():
         scfg = copy.deepcopy(cfg)
         scfg.data.kitti_root, scfg.data.synthetic_root = None, str(root)
         out.append(Drive(scenario, scfg, cfg.prior.scenario_sequence))

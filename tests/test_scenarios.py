@@ -8,7 +8,8 @@ import pytest
 from pco.config import SensorConfig
 from pco.data.kitti import KittiOdometry
 from pco.data.lidar import procedural_drive
-from pco.data.synthetic import SCENARIOS, SyntheticError, drive_of, simulate
+from pco.data.synthetic import (SCENARIOS, SyntheticError, drive_of, simulate,
+                                simulate_scenarios)
 from pco.geometry import relative_poses, rotation_angle
 
 SMALL = SensorConfig(azimuth_steps=128)
@@ -82,4 +83,23 @@ def test_a_bad_scenario_or_skip_is_named(tmp_path):
         simulate(tmp_path, frames=3, sensor=SMALL, scenario="fog")
     with pytest.raises(SyntheticError, match="skip"):
         simulate(tmp_path, frames=3, sensor=SMALL, skip=0)
+    with pytest.raises(SyntheticError, match="scenario 'fog'"):
+        simulate_scenarios({"braking": tmp_path / "b", "fog": tmp_path / "f"}, frames=3,
+                           sensor=SMALL)
+    assert not (tmp_path / "b").exists()  # refused before anything is written
     assert set(SCENARIOS) == {"braking", "turns", "featureless"}
+
+
+def test_scenarios_simulated_side_by_side_are_those_simulated_one_by_one(tmp_path):
+    roots = {"braking": tmp_path / "braking", "featureless": tmp_path / "featureless"}
+    simulate_scenarios(roots, "10", frames=5, sensor=SMALL, progress=False, workers=2)
+    for scenario, root in roots.items():
+        simulate(tmp_path / "alone" / scenario, ["10"], frames=5, sensor=SMALL,
+                 scenario=scenario, progress=False, workers=1)
+        batch, alone = KittiOdometry(root, "10"), KittiOdometry(tmp_path / "alone" / scenario, "10")
+        np.testing.assert_array_equal(batch.poses, alone.poses)
+        for i in (0, 4):
+            np.testing.assert_array_equal(batch[i], alone[i])
+    # the two differ: each root got its own scenario, not the first one's
+    assert not np.array_equal(KittiOdometry(roots["braking"], "10").poses,
+                              KittiOdometry(roots["featureless"], "10").poses)

@@ -266,8 +266,8 @@ def test_a_new_level_computes_only_that_level(robustness_study, monkeypatch):
 def test_the_prior_drives_are_the_skip_sweep_then_the_scenarios(tmp_path, monkeypatch):
     monkeypatch.setenv("PCO_HOME", str(tmp_path))
     simulated = []
-    monkeypatch.setattr("pco.data.synthetic.simulate",
-                        lambda root, seqs, **kw: simulated.append((root, seqs, kw)))
+    monkeypatch.setattr("pco.data.synthetic.simulate_scenarios",
+                        lambda roots, seq, **kw: simulated.append((roots, seq, kw)))
     cfg = load_config("tiny", {"prior.skips": [1, 2, 3], "prior.scenarios": ["braking", "turns"]})
     assert learned_prior.drives(cfg, progress=True) and simulated[-1][2]["progress"] is True
     simulated.clear()
@@ -278,9 +278,12 @@ def test_the_prior_drives_are_the_skip_sweep_then_the_scenarios(tmp_path, monkey
         ("braking", "10", 1), ("turns", "10", 1)]
     assert every[0].cfg is cfg and every[3].cfg.data_root == tmp_path / "data" / "braking-tiny"
     assert every[4].cfg.data.kitti_root is None and cfg.data_root == tmp_path / "data" / "synthetic-tiny"
-    root, seqs, kw = simulated[1]
-    assert (root, seqs) == (tmp_path / "data" / "turns-tiny", ["10"])
-    assert (kw["frames"], kw["scenario"], kw["seed"], kw["sensor"]) == (30, "turns", 0, cfg.sensor)
+    # both scenario drives in one batch (generated side by side), each under its own root
+    assert len(simulated) == 1
+    roots, seq, kw = simulated[0]
+    assert roots == {"braking": tmp_path / "data" / "braking-tiny",
+                     "turns": tmp_path / "data" / "turns-tiny"} and seq == "10"
+    assert (kw["frames"], kw["seed"], kw["sensor"]) == (30, 0, cfg.sensor)
     assert every[1].key == "synthetic-tiny-10-skip2" and every[4].key == "turns-tiny-10-skip1"
     from pco.baselines.icp import poses_path
 

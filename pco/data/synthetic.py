@@ -134,6 +134,24 @@ def simulate(root, sequences=("00",), frames: int = 200, sensor: SensorConfig | 
     return root
 
 
+def simulate_scenarios(roots: dict, sequence="10", frames: int = 200,
+                       sensor: SensorConfig | None = None, seed: int = 0,
+                       progress: bool | None = None, workers: int | None = None) -> None:
+    """``simulate(root, [sequence], scenario=name, ...)`` for each ``name: root`` of
+    ``roots``, as one batch: the scenario drives are generated side by side on ``workers``
+    processes (default: 2), as ``simulate`` runs several sequences, not one after another."""
+    sensor = sensor or SensorConfig()
+    _check(sensor, frames)
+    unknown = sorted(set(roots) - set(SCENARIOS))
+    if unknown:
+        raise SyntheticError(f"scenario '{unknown[0]}': unknown (known: {', '.join(SCENARIOS)})")
+    jobs = [_job(Path(root), sequence_id(sequence), frames, sensor, seed, None, scenario)
+            for scenario, root in roots.items()]
+    todo = [job for job in jobs if not _complete(Path(job["root"]), job)]
+    if todo:
+        _run(todo, show_progress(progress), min(workers or 2, os.cpu_count() or 1, len(todo)))
+
+
 def sequence_id(sequence) -> str:
     """'4' or 4 -> '04'; other names (letters, digits, '_', '-') as they are."""
     text = str(sequence)
