@@ -279,7 +279,8 @@ def icp_frames(cfg: Config, frames: dict[str, int], trainings: list[Training]
     """(frames KISS-ICP registers from its own guess, from DeepPCO's) still to run: the
     evaluation's test drives, notebook 08's corrupted drives, notebook 07's drives (all of
     them unless DeepPCO's run is reused with its study kept). A study's run of a whole
-    uncorrupted test drive from its own guess is the evaluation's (``icp_job``)."""
+    uncorrupted test drive (or of its first scans) from its own guess is the evaluation's
+    (``icp_job``)."""
     import math
 
     from pco import experiments as ex
@@ -291,7 +292,7 @@ def icp_frames(cfg: Config, frames: dict[str, int], trainings: list[Training]
     own = sum(frames[s] for s in test if not is_kept(poses_path(cfg, s, frames[s])))
     for seq in cfg.robustness.sequences:
         n = min(frames[seq], cfg.robustness.icp_frames or frames[seq])
-        shared = seq in test and n == frames[seq]
+        shared = seq in test  # the first n scans' poses are those of the evaluation's run
         own += n * sum(not icp_path(cfg, seq, n, name).is_file()
                        for name in ["clean"] * (not shared) + [c.name for c in levels(cfg)])
     drives = [(seq, k, math.ceil(frames[seq] / k))

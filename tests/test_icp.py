@@ -206,3 +206,37 @@ def test_kiss_icp_jobs_run_longest_first_answer_in_order_and_keep_what_they_are_
     icp.run_kiss_icp_jobs(jobs, workers=1)
     assert ran == [slice(0, 6), slice(0, 3), slice(None, None, 2)]
     assert len(icp._kept(jobs[2])[0]) == 3  # and what ran then is kept
+
+
+def test_a_kept_run_of_more_scans_serves_a_run_of_its_first_ones(street_drive, tmp_path,
+                                                                   monkeypatch):
+    import os
+
+    from pco.baselines import icp
+
+    scans, gt = street_drive
+    write_sequence(tmp_path, scans[:6], gt[:6], np.eye(4))
+    job = {"root": str(tmp_path), "sequence": "04", "voxel_size": 1.0, "max_range": 50.0}
+    folder = tmp_path / "kept"
+    longer = {**job, "frames": slice(0, 6), "keep": folder / "synthetic-04-6.txt"}
+    (whole, stats), = icp.run_kiss_icp_jobs([longer], workers=1)
+    # KISS-ICP is causal: its first 4 poses over 6 scans are those of a run over 4 (to the
+    # last bits of a double)
+    one = dict(voxel_size=1.0, max_range=50.0, threads=1, progress=False)
+    np.testing.assert_allclose(whole[:4], run_kiss_icp(scans[:4], **one), rtol=0, atol=1e-12)
+    ran = []
+    monkeypatch.setattr(icp, "_icp_job", lambda j: ran.append(j["frames"]) or (
+        np.tile(np.eye(4), (j["frames"].stop, 1, 1)), {"frames_per_s": 1.0}))
+    shorter = {**job, "frames": slice(0, 4), "keep": folder / "synthetic-04-4.txt"}
+    (poses, kept_stats), = icp.run_kiss_icp_jobs([shorter], workers=1)
+    assert ran == [] and len(poses) == 4  # read from the 6-scan run, not run again
+    np.testing.assert_allclose(poses, whole[:4], atol=1e-8)
+    assert kept_stats["frames_per_s"] == pytest.approx(stats["frames_per_s"])
+    # a run of fewer scans, another drive's, or a stale one does not serve
+    for name in ("synthetic-04-3.txt", "synthetic-040-8.txt", "other-04-8.txt"):
+        (folder / name).write_text("")
+    assert [p.name for p in icp._longer_runs(shorter["keep"])] == ["synthetic-04-6.txt"]
+    older = (tmp_path / "sequences" / "04" / "velodyne" / "000005.bin").stat().st_mtime - 10
+    os.utime(longer["keep"], (older, older))
+    icp.run_kiss_icp_jobs([shorter], workers=1)
+    assert ran == [slice(0, 4)]

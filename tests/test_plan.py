@@ -156,6 +156,9 @@ def test_the_other_steps_of_tiny_from_nothing_and_what_is_kept(tmp_path, monkeyp
     frames = {"00": 30, "04": 30, "10": 30}
     trainings = [Training("deeppco", 0, 2, 10, "train"), Training("deeppco_augmented", 0, 2, 10, "train")]
     assert plan_module.icp_frames(cfg, frames, trainings) == (60 + 7 * 30 + 115, 145)
+    # on 10's first 20 scans the clean run is still the evaluation's (its first 20 poses)
+    first = load_config("tiny", {"robustness.icp_frames": 20})
+    assert plan_module.icp_frames(first, frames, trainings) == (60 + 7 * 20 + 115, 145)
     other = plan_module.other_seconds(cfg, frames, trainings)
     # 720 scans to encode: the scenarios, 3 drives x 3 encodings, 00 under 5 corruptions, 10 at 7
     assert other == pytest.approx({"data": 180 / 25.0, "caches": 720 / 160.0,

@@ -198,18 +198,35 @@ def is_kept(path) -> bool:
 
 
 def _kept(job: dict) -> tuple[np.ndarray, dict] | None:
-    """A job's poses and stats from its ``keep`` file, if that is newer than every scan."""
+    """A job's poses and stats from its ``keep`` file, or from the kept run of more of the
+    drive's first scans (``_longer_runs``), if that is newer than every scan."""
     import json
 
     from pco.data.kitti import read_poses
 
     path = job.get("keep")
-    if path is None or not is_kept(path):
+    if path is None:
         return None
     newest = max(f.stat().st_mtime for f in KittiOdometry(job["root"], job["sequence"]).files)
-    if path.stat().st_mtime < newest:
-        return None
-    return read_poses(path), json.loads(path.with_suffix(".json").read_text())
+    frames = job["frames"].stop
+    for kept in [path, *_longer_runs(path)]:
+        if is_kept(kept) and kept.stat().st_mtime >= newest:
+            return (read_poses(kept)[:frames],
+                    json.loads(kept.with_suffix(".json").read_text()))
+    return None
+
+
+def _longer_runs(path) -> list:
+    """The kept runs (``poses_path``) of the same drive over more of its first scans, fewest
+    first: KISS-ICP is causal, so the first n poses of a longer run over the same scans (one
+    thread, the same settings) are exactly those of a run over the first n."""
+    head, _, count = path.stem.rpartition("-")
+    longer = {}
+    for other in path.parent.glob(f"{head}-*.txt"):
+        other_head, _, n = other.stem.rpartition("-")
+        if other_head == head and n.isdigit() and int(n) > int(count):
+            longer[int(n)] = other
+    return [longer[n] for n in sorted(longer)]
 
 
 def _keep(job: dict, poses: np.ndarray, stats: dict) -> None:
