@@ -45,7 +45,8 @@ ENCODED_PER_S = 160.0  # scans of one encoding or corruption (all of quick's in 
 ICP_FRAMES_PER_S = 6.0  # one KISS-ICP process with its own guess (4,400 corrupted scans: 6.3)
 GUIDED_FRAMES_PER_S = 2.2  # ... from DeepPCO's guess, its passes included (1,136 scans: 2.2)
 ICP_PROCESSES = 2  # the studies run two at a time (pco.baselines.icp.run_kiss_icp_jobs)
-NOTEBOOK_SECONDS = 15.0  # each of notebooks 01-08, its trainings done (120 s for eight)
+NOTEBOOK_SECONDS = 15.0  # each of notebooks 01-08, its trainings done (120 s for eight, alone)
+NOTEBOOK_PROCESSES = 2  # executed two at a time (pco.report.notebooks.run_notebooks)
 ASK_BYTES = 5 * 2**30  # ... or writing more than this
 
 
@@ -318,7 +319,8 @@ def other_seconds(cfg: Config, frames: dict[str, int], trainings: list[Training]
     from pco.report.notebooks import course_notebooks
 
     return {"data": scans / SIMULATED_PER_S, "caches": encoded / ENCODED_PER_S,
-            "KISS-ICP": icp, "notebooks": len(course_notebooks(1, 8)) * NOTEBOOK_SECONDS}
+            "KISS-ICP": icp,
+            "notebooks": len(course_notebooks(1, 8)) * NOTEBOOK_SECONDS / NOTEBOOK_PROCESSES}
 
 
 def free_space(path: Path) -> tuple[int, Path]:

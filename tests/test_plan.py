@@ -162,7 +162,7 @@ def test_the_other_steps_of_tiny_from_nothing_and_what_is_kept(tmp_path, monkeyp
     other = plan_module.other_seconds(cfg, frames, trainings)
     # 720 scans to encode: the scenarios, 3 drives x 3 encodings, 00 under 5 corruptions, 10 at 7
     assert other == pytest.approx({"data": 180 / 25.0, "caches": 720 / 160.0,
-                                   "KISS-ICP": (385 / 6.0 + 145 / 2.2) / 2, "notebooks": 8 * 15.0})
+                                   "KISS-ICP": (385 / 6.0 + 145 / 2.2) / 2, "notebooks": 8 * 15.0 / 2})
     # what is kept is not counted again: 04's poses, 10's fog level, the reused run's skip 2
     for path in (poses_path(cfg, "04", 30), poses_path(cfg, "04", 30).with_suffix(".json"),
                  icp_path(cfg, "10", 30, "fog-30")):

@@ -80,13 +80,33 @@ def notebook_times(folder: Path):
     return pd.DataFrame(rows).T.rename_axis("notebook")
 
 
-def run_notebooks(out: Path, profile: str, kitti_root: str | None = None) -> None:
-    """Notebooks 01-08 executed into ``out/notebooks``; the minutes each took into
+def run_notebooks(out: Path, profile: str, kitti_root: str | None = None,
+                  workers: int = 2) -> None:
+    """Notebooks 01-08 executed into ``out/notebooks``, ``workers`` at a time (each in its
+    own process and kernel: their cells read the runs, they train nothing that another
+    reads, and most of them run on one core); the minutes each took into
     ``out/tables/notebook_times.md|csv``."""
-    for nb in course_notebooks(1, 8):
-        print(f"      {nb.name}", flush=True)
-        execute_notebook(nb, out / "notebooks", profile,
-                         env={"PCO_KITTI_ROOT": kitti_root} if kitti_root else None)
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    books = course_notebooks(1, 8)
+    workers = max(1, min(workers, len(books)))
+    # a kernel each core: two kernels of two torch threads each on two cores thrash (notebooks
+    # 03 and 04 side by side took 5x their time alone)
+    env = {"OMP_NUM_THREADS": "1"} if workers > 1 else {}
+    if kitti_root:
+        env["PCO_KITTI_ROOT"] = kitti_root
+    # spawn, not fork: a lock one of this process's threads holds would stay locked in a child
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        running = [(nb, pool.submit(execute_notebook, nb, out / "notebooks", profile, 3600, env))
+                   for nb in books]
+        try:
+            for nb, done in running:
+                done.result()
+                print(f"      {nb.name}", flush=True)
+        except BaseException:
+            pool.shutdown(cancel_futures=True)  # the first failure stops the rest
+            raise
     times = notebook_times(out / "notebooks")
     atomic_text(out / "tables" / "notebook_times.md", times.to_markdown())
     atomic_text(out / "tables" / "notebook_times.csv", times.to_csv())
