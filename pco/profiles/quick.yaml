@@ -93,13 +93,16 @@ recipes:
   pointgrid:                        # float32 (3-D convs), as PointNet; not yet checked on 08/09
     reverse_aug: false
     mirror_aug: false
-# beyond the paper (notebooks 07, 08): fewer corruption levels than the paper profile's, to keep
-# both to minutes here (KISS-ICP runs two at a time at ~8-23 frames/s each)
+# beyond the paper (notebooks 07, 08), cut to the budget's 6 minutes: KISS-ICP is most of them
+# (one core per run, two runs at a time, 1-30 frames/s in this world); the paper profile keeps
+# more levels, whole drives and both test drives
 prior:
-  skips: [1, 2, 3, 4, 5, 6, 8, 10]  # 0.7 to 7 m per frame on drive 10
-  scenario_frames: 200              # 130-230 m: at least one 100 m devkit segment each
+  skips: [1, 2, 3, 4, 5, 6, 8]      # 0.7 to 5.6 m per frame on drive 10 (training: up to 2.4)
+  scenario_frames: 170              # 115-190 m: at least one 100 m devkit segment each
 robustness:
-  noise: [0.05, 0.1, 0.3]
+  sequences: ["04"]                 # the longer test drive (10's 200 scans hold 140 m)
+  icp_frames: 150                   # its first 150 scans, 214 m: devkit segments of 100 and 200 m
+  noise: [0.1, 0.3]                 # around the encoding's 0.16 m depth step
   dropout: [0.6, 0.9]
   beams: [32, 16]
   fog: [60.0, 30.0]
