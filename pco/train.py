@@ -174,8 +174,8 @@ def _data(cfg: Config, model_name: str, env: dist_.Env, sequences: list[str],
     """Data step: the dataset and its cache made by rank 0 (before training, never during
     it), then every rank's training and validation sets."""
     held_out = list(cfg.data.val) if split is None else []  # the default split reads them
-    dist_.run_on_rank0(prepare_data, cfg, model_name, [*sequences, *held_out],
-                       progress)  # encode, then train
+    dist_.run_on_rank0(prepare_data, cfg, model_name, sequences, progress,
+                       held_out)  # encode, then train
     return training_sets(cfg, model_name, sequences, split, window)
 
 

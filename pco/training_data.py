@@ -38,16 +38,18 @@ def encoding_of(model_name: str) -> str:
 
 
 def prepare_data(cfg: Config, model_name: str, sequences: list[str],
-                 progress: bool | None = None) -> None:
+                 progress: bool | None = None, validation: list[str] = ()) -> None:
     """The KITTI-layout dataset (synthetic generated if missing) and its encoded cache.
 
+    ``sequences`` are trained on (with their corrupted versions under
+    ``train.corruption_aug``); ``validation``, whole held-out drives, only clean.
     ``progress``: bars while simulating and encoding (default: on a terminal or in Jupyter).
     """
     from pco.data import ensure_dataset
     from pco.dataset import build_cache
 
     ensure_dataset(cfg, progress=progress)
-    build_cache(cfg, encoding_of(model_name), sequences, progress=progress)
+    build_cache(cfg, encoding_of(model_name), [*sequences, *validation], progress=progress)
     for corruption in corruptions_of(cfg):  # the corrupted versions the training mixes in
         build_cache(cfg, encoding_of(model_name), sequences, progress=progress,
                     corruption=corruption)

@@ -569,3 +569,24 @@ def test_every_registered_model_trains(name, data, tmp_path):
     if name == "deepvo":
         assert run.input_shape[0] >= 2  # trained on windows of consecutive pairs
     assert read_metrics(tmp_path)[0]["epoch"] == 1 and not list(tmp_path.glob("*.pt"))
+
+
+def test_whole_held_out_drives_are_encoded_clean_only(monkeypatch):
+    """The corrupted versions of notebook 08's augmented DeepPCO are mixed into its training
+    pairs only: a whole held-out drive validates clean, and is encoded so only."""
+    from pco import train as train_module
+    from pco import training_data
+
+    built = []
+    monkeypatch.setattr("pco.data.ensure_dataset", lambda cfg, progress=None: None)
+    monkeypatch.setattr("pco.dataset.build_cache", lambda cfg, enc, seqs, progress=None,
+                        corruption=None: built.append((tuple(seqs), corruption and corruption.name)))
+    cfg = for_model(load_config("tiny", {"data.sequences": ["00", "01", "04", "10"],
+                                         "data.val": ["01"]}), "deeppco_augmented")
+    monkeypatch.setattr(train_module, "training_sets", lambda *a: None)
+    train_module._data(cfg, "deeppco_augmented", None, ["00"], None, None, False)
+    kinds = list(cfg.train.corruption_aug)
+    assert built == [(("00", "01"), None)] + [(("00",), c) for c in kinds]
+    built.clear()
+    training_data.prepare_data(cfg, "deeppco_augmented", ["00", "10"])  # no validation drive
+    assert built == [(("00", "10"), None)] + [(("00", "10"), c) for c in kinds]
