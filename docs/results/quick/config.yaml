@@ -134,22 +134,19 @@ prior:
   - 5
   - 6
   - 8
-  - 10
   scenarios:
   - braking
   - turns
   - featureless
   scenario_sequence: '10'
-  scenario_frames: 200
+  scenario_frames: 170
   max_t_m: 0.5
   max_r_deg: 2.0
 robustness:
   sequences:
   - '04'
-  - '10'
-  icp_frames: 0
+  icp_frames: 150
   noise:
-  - 0.05
   - 0.1
   - 0.3
   dropout:
