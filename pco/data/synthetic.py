@@ -119,18 +119,13 @@ def simulate(root, sequences=("00",), frames: int = 200, sensor: SensorConfig | 
     (``pco.progress``).
     """
     root, sensor = Path(root), sensor or SensorConfig()
-    _check(sensor, frames)
-    if scenario is not None and scenario not in SCENARIOS:
-        raise SyntheticError(f"scenario '{scenario}': unknown (known: {', '.join(SCENARIOS)})")
+    _check(sensor, frames, [scenario] if scenario is not None else [])
     if not (isinstance(skip, (int, np.integer)) and skip >= 1):
         raise SyntheticError(f"simulate: skip={skip!r}: need an integer >= 1")
     if skip > 1 and poses_file is not None:
         raise SyntheticError("simulate: skip applies to the procedural drive, not to --poses")
-    jobs = [_job(root, sequence_id(s), frames, sensor, seed, poses_file, scenario, skip)
-            for s in sequences]
-    todo = [job for job in jobs if not _complete(root, job)]
-    if todo:
-        _run(todo, show_progress(progress), min(workers or 2, os.cpu_count() or 1, len(todo)))
+    _generate_missing([_job(root, sequence_id(s), frames, sensor, seed, poses_file, scenario, skip)
+                       for s in sequences], progress, workers)
     return root
 
 
@@ -141,12 +136,13 @@ def simulate_scenarios(roots: dict, sequence="10", frames: int = 200,
     ``roots``, as one batch: the scenario drives are generated side by side on ``workers``
     processes (default: 2), as ``simulate`` runs several sequences, not one after another."""
     sensor = sensor or SensorConfig()
-    _check(sensor, frames)
-    unknown = sorted(set(roots) - set(SCENARIOS))
-    if unknown:
-        raise SyntheticError(f"scenario '{unknown[0]}': unknown (known: {', '.join(SCENARIOS)})")
-    jobs = [_job(Path(root), sequence_id(sequence), frames, sensor, seed, None, scenario)
-            for scenario, root in roots.items()]
+    _check(sensor, frames, list(roots))
+    _generate_missing([_job(Path(root), sequence_id(sequence), frames, sensor, seed, None, name)
+                       for name, root in roots.items()], progress, workers)
+
+
+def _generate_missing(jobs: list[dict], progress, workers: int | None) -> None:
+    """Generate the jobs' sequences that are not complete under their roots yet."""
     todo = [job for job in jobs if not _complete(Path(job["root"]), job)]
     if todo:
         _run(todo, show_progress(progress), min(workers or 2, os.cpu_count() or 1, len(todo)))
@@ -160,8 +156,11 @@ def sequence_id(sequence) -> str:
     return f"{int(text):02d}" if text.isdigit() else text
 
 
-def _check(sensor: SensorConfig, frames: int) -> None:
+def _check(sensor: SensorConfig, frames: int, scenarios=()) -> None:
     """One clear message for a setting the simulator cannot use."""
+    unknown = [name for name in scenarios if name not in SCENARIOS]
+    if unknown:
+        raise SyntheticError(f"scenario '{unknown[0]}': unknown (known: {', '.join(SCENARIOS)})")
     checks = [
         (isinstance(frames, (int, np.integer)) and frames >= 2, f"frames={frames!r}: need >= 2"),
         (sensor.beams >= 1, f"sensor.beams={sensor.beams}: need >= 1"),
