@@ -100,8 +100,10 @@ prior:
   skips: [1, 2, 3, 4, 5, 6, 8]      # 0.7 to 5.6 m per frame on drive 10 (training: up to 2.4)
   scenario_frames: 170              # 115-190 m: at least one 100 m devkit segment each
 robustness:
-  sequences: ["04"]                 # the longer test drive (10's 200 scans hold 140 m)
-  icp_frames: 150                   # its first 150 scans, 214 m: devkit segments of 100 and 200 m
+  # the study's drive by its length, not its numbers: 04's first 150 scans hold 214 m (devkit
+  # segments of 100 and 200 m), 10's 200 scans 140 m
+  sequences: ["04"]
+  icp_frames: 150
   noise: [0.1, 0.3]                 # around the encoding's 0.16 m depth step
   dropout: [0.6, 0.9]
   beams: [32, 16]

@@ -92,7 +92,7 @@ def run_notebooks(out: Path, profile: str, kitti_root: str | None = None,
     books = course_notebooks(1, 8)
     workers = max(1, min(workers, len(books)))
     # a kernel each core: two kernels of two torch threads each on two cores thrash (notebooks
-    # 03 and 04 side by side took 5x their time alone)
+    # 03 and 04 side by side took 5-7x their time alone)
     env = {"OMP_NUM_THREADS": "1"} if workers > 1 else {}
     if kitti_root:
         env["PCO_KITTI_ROOT"] = kitti_root
