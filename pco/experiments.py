@@ -41,7 +41,9 @@ import yaml
 from pco.config import Config, ConfigError, for_model, relative_path, training_identity
 from pco.data.kitti import KittiOdometry
 from pco.geometry import relative_poses, to_6dof
-from pco.runs import load_model, read_metrics
+from pco.predictions import data_mtime, run_prediction
+from pco.predictions import predict_sequence  # noqa: F401 (notebooks import it from here)
+from pco.runs import read_metrics
 
 #: Table I's models, in the paper's row order (DeepPCO last)
 TABLE_I_MODELS = ("two_stream", "resnet18", "deepvo", "pointnet", "pointgrid", "deeppco")
@@ -97,17 +99,6 @@ def run_status(cfg: Config, model_name: str, seed: int | None = None
     it finished."""
     model_name = training_model(model_name, cfg)
     return find_run(for_model(_with_seed(cfg, seed), model_name), model_name)
-
-
-def data_mtime(cfg: Config, sequences) -> float:
-    """When the newest of these sequences' ground truth and scans was written (0 if none)."""
-    times = [0.0]
-    for seq in sequences or ():
-        kitti = KittiOdometry(cfg.data_root, seq)
-        times += [f.stat().st_mtime for f in kitti.files[-1:]]
-        poses = Path(cfg.data_root) / "poses" / f"{seq}.txt"
-        times += [poses.stat().st_mtime] if poses.is_file() else []
-    return max(times)
 
 
 def training_model(model_name: str, cfg: Config) -> str:
@@ -212,49 +203,6 @@ def _training_lock(runs_dir: Path, model_name: str, verbose: bool):
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
-@torch.no_grad()
-def predict_sequence(model: torch.nn.Module, cfg: Config, model_name: str, sequence: str,
-                     batch_size: int = 64, head: int | None = None, skip: int = 1,
-                     corruption=None) -> np.ndarray:
-    """(N-1, 6) predicted relative poses of every consecutive pair of ``sequence``.
-
-    A sequence model (DeepVO, window T) predicts non-overlapping windows of T pairs;
-    the last window ends at the last pair, and only its new pairs are kept.
-    ``head``: the full 6-DoF output of one sub-network (``model(x, heads=True)[head]``).
-    ``skip``: the drive with every skip-th scan kept, pairs (0, k), (k, 2k), ... (pair
-    models). ``corruption``: on scans corrupted first (``pco.corruptions``).
-    """
-    from pco.dataset import PairDataset, build_cache
-    from pco.training_data import encoding_of, window_for
-
-    window = window_for(model_name, cfg)
-    if skip > 1 and window > 1:
-        raise ValueError(f"predict_sequence: skip {skip} needs a pair model, not {model_name}")
-    build_cache(cfg, encoding_of(model_name), [sequence], progress=False,
-                corruption=corruption)  # reused if there
-    ds = PairDataset(cfg, [sequence], encoding_of(model_name), window=window, skip=skip,
-                     corruption=corruption)
-    device = next(model.parameters()).device
-    model.eval()
-    forward = model if head is None else (lambda x: model(x, heads=True)[head])
-    n_pairs = len(ds.poses(sequence)) - 1
-    if window == 1:
-        index = ds.indices(sequence)[::skip]
-        out = [forward(ds[index[i:i + batch_size]][0].to(device)).cpu()
-               for i in range(0, len(index), batch_size)]
-        return torch.cat(out).numpy().astype(np.float64)
-    starts = list(range(0, n_pairs - window + 1, window))
-    if starts[-1] + window < n_pairs:
-        starts.append(n_pairs - window)  # the tail window, overlapping the one before
-    pred = np.empty((n_pairs, 6))
-    for i in range(0, len(starts), batch_size):
-        chunk = starts[i:i + batch_size]
-        y = forward(ds[chunk][0].to(device)).cpu().numpy()  # (B, T, 6)
-        for s, w in zip(chunk, y):
-            pred[s:s + window] = w
-    return pred
-
-
 def evaluate_run(cfg: Config, model_name: str, run_dir: Path, sequences=None) -> dict:
     """sequence -> every metric of ``pco.evaluate`` for one run; cached in the run folder.
 
@@ -268,7 +216,7 @@ def evaluate_run(cfg: Config, model_name: str, run_dir: Path, sequences=None) ->
     # a sub-network's name on a DeepPCO run: that sub-network's head; anything else: the model
     head = SUBNETWORKS.get(model_name) if trained == "deeppco" else None
     suffix = "" if head is None else f"-{model_name}"
-    results, model = {}, None
+    results = {}
     for seq in sequences or cfg.data.test:
         cached = Path(run_dir) / f"eval-{seq}{suffix}.json"
         newer = max((Path(run_dir) / "best.pt").stat().st_mtime, data_mtime(cfg, [seq]))
@@ -277,9 +225,8 @@ def evaluate_run(cfg: Config, model_name: str, run_dir: Path, sequences=None) ->
             results[seq]["poses"] = _read_velodyne_poses(
                 Path(run_dir) / f"pred-{seq}{suffix}.txt", cfg, seq)
             continue
-        model = model or load_model(run_dir)
         kitti = KittiOdometry(cfg.data_root, seq)
-        pred = predict_sequence(model, cfg, trained, seq, head=head)
+        pred = run_prediction(cfg, run_dir, trained, seq, head=head)
         metrics = evaluate_predictions(kitti.poses, pred, Tr=kitti.Tr,
                                        lengths=cfg.eval.segment_lengths)
         write_kitti_trajectory(Path(run_dir) / f"pred-{seq}{suffix}.txt", metrics["poses"], kitti.Tr)
@@ -356,8 +303,7 @@ def evaluate_validation(cfg: Config, model_name: str, run_dir: Path) -> dict:
     pieces = Split.from_dict(meta["split"]).val
     if not pieces:
         raise ValueError(f"{run_dir}: trained without a validation split (train.val_fraction 0)")
-    model = load_model(run_dir)
-    pred = np.concatenate([predict_sequence(model, cfg, trained, seq, head=head)[a:b]
+    pred = np.concatenate([run_prediction(cfg, run_dir, trained, seq, head=head)[a:b]
                            for seq, a, b in pieces])
     metrics = {**relative_rmse(_pieces_targets(cfg, pieces), pred), "pairs": len(pred)}
     write_json(cached, metrics)

@@ -33,12 +33,18 @@ def summary(each: dict[str, dict]) -> dict:
 
 def model_scores(cfg, model, model_name: str, sequences, head: int | None = None) -> dict:
     """``model`` (its head ``head`` of a DeepPCO, else its output) on each drive whole."""
-    from pco.evaluate import relative_rmse
-    from pco.experiments import predict_sequence, relative_targets
+    from pco.predictions import predict_sequence
 
-    return summary({s: relative_rmse(relative_targets(cfg, s),
-                                     predict_sequence(model, cfg, model_name, s, head=head))
-                    for s in sequences})
+    return _scores(cfg, sequences, lambda s: predict_sequence(model, cfg, model_name, s,
+                                                              head=head))
+
+
+def _scores(cfg, sequences, predict) -> dict:
+    """``predict(sequence)`` (N-1, 6) against each drive's ground truth, summarised."""
+    from pco.evaluate import relative_rmse
+    from pco.experiments import relative_targets
+
+    return summary({s: relative_rmse(relative_targets(cfg, s), predict(s)) for s in sequences})
 
 
 def mean_motion_scores(cfg, sequences=None) -> dict:
@@ -55,8 +61,8 @@ def evaluate_held_out(cfg, model_name: str, run_dir: Path) -> dict:
     """A run's scores on ``drives(cfg)``; a sub-network's name on a DeepPCO run scores that
     head's own output (Table II). Cached in the run folder for the same drives, newer than
     the weights and the data."""
-    from pco.experiments import SUBNETWORKS, data_mtime, write_json
-    from pco.runs import load_model
+    from pco.experiments import SUBNETWORKS, write_json
+    from pco.predictions import data_mtime, run_prediction
 
     run_dir = Path(run_dir)
     trained = json.loads((run_dir / "run.json").read_text()).get("model", model_name)
@@ -68,6 +74,6 @@ def evaluate_held_out(cfg, model_name: str, run_dir: Path) -> dict:
         scores = json.loads(cached.read_text())
         if list(scores.get("drives", {})) == sequences:
             return scores
-    scores = model_scores(cfg, load_model(run_dir), trained, sequences, head=head)
+    scores = _scores(cfg, sequences, lambda s: run_prediction(cfg, run_dir, trained, s, head))
     write_json(cached, scores)
     return scores
