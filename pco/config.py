@@ -92,6 +92,7 @@ class TrainConfig:
     skips: list[int] = field(default_factory=lambda: [1])  # training pairs (i, i+k) (PairDataset)
     skips_in_range: bool = False  # longer skips only up to the fastest first-skip step
     yaw_aug: float = 0.0  # deg: each pair turned about z by up to this (augment.YawRotated)
+    weight_decay: float = 0.0  # decoupled weight decay (AdamW) per step, x lr; 0: Adam as V-B
     val_fraction: float = 0.0  # held-out tail of each training drive; 0: keep the last epoch
     standardize: bool = False  # inputs standardized by two training-set scalars (PoseModel)
     num_workers: int = 0
@@ -247,6 +248,7 @@ def _validate(cfg: Config) -> None:
         (t.epochs >= 1 and t.batch_size >= 1, "train.epochs and train.batch_size must be >= 1"),
         (t.lr > 0, "train.lr must be positive"),
         (t.lr_schedule in ("step", "cosine"), "train.lr_schedule: step|cosine"),
+        (t.weight_decay >= 0, f"train.weight_decay: at least 0, got {t.weight_decay}"),
         (t.dropout is None or (isinstance(t.dropout, (int, float)) and 0 <= t.dropout < 1),
          "train.dropout must be empty or in [0, 1)"),
         (cfg.model.width > 0, "model.width must be positive"),

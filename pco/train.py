@@ -359,9 +359,14 @@ def _finish(s: _Training) -> Run:
 
 
 def _adam(model: nn.Module, t, dev: torch.device) -> torch.optim.Adam:
-    """Adam (Section V-B); the fused kernel: one pass over the weights (~20% faster on CPU)."""
-    return torch.optim.Adam(model.parameters(), lr=t.lr, betas=tuple(t.betas),
-                            fused=dev.type in ("cpu", "cuda"))
+    """Adam (Section V-B), or AdamW with ``train.weight_decay`` (Loshchilov and Hutter: the
+    decay apart from the gradient's moments); the fused kernel: one pass over the weights
+    (~20% faster on CPU)."""
+    fused = dev.type in ("cpu", "cuda")
+    if t.weight_decay:
+        return torch.optim.AdamW(model.parameters(), lr=t.lr, betas=tuple(t.betas),
+                                 weight_decay=t.weight_decay, fused=fused)
+    return torch.optim.Adam(model.parameters(), lr=t.lr, betas=tuple(t.betas), fused=fused)
 
 
 def input_statistics(dataset, n: int = 256) -> tuple[float, float]:

@@ -590,3 +590,25 @@ def test_whole_held_out_drives_are_encoded_clean_only(monkeypatch):
     built.clear()
     training_data.prepare_data(cfg, "deeppco_augmented", ["00", "10"])  # no validation drive
     assert built == [(("00", "10"), None)] + [(("00", "10"), c) for c in kinds]
+
+
+@pytest.mark.parametrize("decay", [0.0, 0.5])
+def test_weight_decay_shrinks_weights_apart_from_the_gradient(decay):
+    from pco.config import TrainConfig
+    from pco.train import _adam
+
+    weight = torch.nn.Parameter(torch.full((4,), 4.0))
+    t = TrainConfig(lr=0.1, weight_decay=decay)
+    optimizer = _adam(torch.nn.ParameterList([weight]), t, torch.device("cpu"))
+    weight.grad = torch.zeros_like(weight)  # no gradient: Adam leaves the weight where it is
+    optimizer.step()
+    assert isinstance(optimizer, torch.optim.AdamW if decay else torch.optim.Adam)
+    # AdamW: w <- w (1 - lr * decay), decoupled from the moments (Loshchilov and Hutter)
+    np.testing.assert_allclose(weight.detach().numpy(), 4.0 * (1 - 0.1 * decay), rtol=1e-6)
+
+
+def test_a_negative_weight_decay_is_refused():
+    from pco.config import ConfigError
+
+    with pytest.raises(ConfigError, match="train.weight_decay: at least 0, got -0.1"):
+        load_config("tiny", {"train.weight_decay": -0.1})
