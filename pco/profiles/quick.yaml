@@ -37,7 +37,8 @@ model:
   # the Translation Sub-Network on FlowNetS's six stride-2 layers: held-out 08/09 t_rel 0.110 /
   # 0.117 m (seeds 0 / 1), all ten 0.108 / 0.113 at 1.2x the step, the suite's six strided
   # convs 0.149 / 0.162, those at FlowNetS's widths 0.123 / 0.135 (README, "The training
-  # recipe"; measured at 16x512)
+  # recipe"; measured at 16x512); at quick's recipe on the nine drives the ten layers are worse
+  # on every seed: 0.122 against 0.107 m, seeds 0-2
   translation: flownets_strided
 train:
   epochs: 8                         # the baselines'; the DeepPCO family's recipe below: 6
