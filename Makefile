@@ -16,7 +16,7 @@ $(STAMP): environment/requirements.txt pyproject.toml
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet --no-compile -r environment/requirements.txt
 	$(PY) -m pip install --quiet --no-deps -e .
-	@# the bytecode pip would write one file at a time, on every core: 88 s -> 64 s on 2 cores;
+	@# the bytecode pip would write one file at a time, on every core: 88 s -> 64-69 s on 2 cores;
 	@# a file for a newer Python (one of torch's tests) does not compile, as under pip: ignored
 	$(PY) -m compileall -q -j 0 $(VENV)/lib >/dev/null 2>&1 || true
 	$(PY) -m ipykernel install --sys-prefix --name python3 >/dev/null

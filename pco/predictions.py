@@ -57,16 +57,14 @@ def predict_sequence(model: torch.nn.Module, cfg: Config, model_name: str, seque
     device = next(model.parameters()).device
     model.eval()
     forward = model if head is None else (lambda x: model(x, heads=True)[head])
+    if heads:
+        forward = lambda x: model(x, heads=True)  # noqa: E731 (H, B, 6)
     n_pairs = len(ds.poses(sequence)) - 1
     if window == 1:
         index = ds.indices(sequence)[::skip]
-        batches = [ds[index[i:i + batch_size]][0].to(device)
-                   for i in range(0, len(index), batch_size)]
-        if heads:
-            out = torch.cat([model(x, heads=True).cpu() for x in batches], dim=1)
-        else:
-            out = torch.cat([forward(x).cpu() for x in batches])
-        return out.numpy().astype(np.float64)
+        out = [forward(ds[index[i:i + batch_size]][0].to(device)).cpu()
+               for i in range(0, len(index), batch_size)]  # a batch's inputs at a time
+        return torch.cat(out, dim=1 if heads else 0).numpy().astype(np.float64)
     starts = list(range(0, n_pairs - window + 1, window))
     if starts[-1] + window < n_pairs:
         starts.append(n_pairs - window)  # the tail window, overlapping the one before
