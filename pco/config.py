@@ -61,6 +61,7 @@ class EncodingConfig:
     fov_down: float = -24.9  # deg
     max_range: float = 120.0  # m, farther points clipped
     normalization: str = "inverse"  # near -> 255 (the paper's choice, Section III-A)
+    depth_dtype: str = "uint8"  # 255 integer levels; float16: the same scale, unrounded
     pointnet_points: int = 4096  # n of the n x 3 PointNet input
     pointnet_sampling: str = "random"  # or "fps" (farthest point)
     grid_size: list[int] = field(default_factory=lambda: [64, 64, 16])  # PointGrid cells
@@ -242,6 +243,7 @@ def _validate(cfg: Config) -> None:
         (e.fov_up > e.fov_down, "encoding.fov_up must be above encoding.fov_down"),
         (e.max_range > 0, "encoding.max_range must be positive"),
         (e.normalization in ("inverse", "linear"), "encoding.normalization: inverse|linear"),
+        (e.depth_dtype in ("uint8", "float16"), "encoding.depth_dtype: uint8|float16"),
         (e.pointnet_sampling in ("random", "fps"), "encoding.pointnet_sampling: random|fps"),
         (len(e.grid_size) == 3, "encoding.grid_size needs 3 numbers"),
         (len(e.grid_extent) == 6, "encoding.grid_extent needs 6 numbers"),

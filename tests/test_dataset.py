@@ -7,6 +7,7 @@ import os
 
 import numpy as np
 import pytest
+import torch
 
 import pco.dataset as dataset
 from pco.cli.convert import main as convert
@@ -77,6 +78,11 @@ def test_a_changed_parameter_or_source_never_reuses_a_stale_cache(cfg, tmp_path,
     farther = load_config("tiny", {"data.kitti_root": str(fake_root), "encoding.max_range": 60.0})
     assert build_cache(farther, "panoramic", ["10"], workers=1, cache_dir=tmp_path)["10"] \
         not in (first, second)
+    unrounded = load_config("tiny", {"data.kitti_root": str(fake_root),
+                                     "encoding.depth_dtype": "float16"})
+    third = build_cache(unrounded, "panoramic", ["10"], workers=1, cache_dir=tmp_path)["10"]
+    assert third not in (first, second) and np.load(third).dtype == np.float16
+    assert np.abs(np.load(third).astype(np.float32) - np.load(first)).max() <= 0.5 + 0.07
     poses = fake_root / "poses" / "10.txt"
     st = poses.stat()
     os.utime(poses, ns=(st.st_atime_ns, st.st_mtime_ns + 10**9))  # new ground truth
@@ -122,6 +128,14 @@ def test_pairs_give_stacked_images_and_relative_pose_targets(cfg, tmp_path, monk
     x, y = ds[12 + 3]  # the fourth pair of sequence 04
     assert x.dtype == y.dtype and str(x.dtype) == "torch.float32" and 0 <= x.min() <= x.max() <= 1
     np.testing.assert_allclose(x[1].numpy(), panoramic(seq[4], cfg=cfg) / 255, atol=1e-7)
+    unrounded = load_config("tiny", {"data.kitti_root": cfg.data.kitti_root,
+                                     "encoding.depth_dtype": "float16"})
+    build_cache(unrounded, "panoramic", ["04"], workers=1)
+    x16, y16 = PairDataset(unrounded, ["04"], "panoramic")[3]  # the same pair, unrounded
+    exact = panoramic(seq[4], cfg=unrounded).astype(np.float32) / 255
+    assert str(x16.dtype) == "torch.float32" and torch.equal(y16, y)
+    np.testing.assert_allclose(x16[1].numpy(), exact, atol=1e-7)
+    assert not np.array_equal(x16[1].numpy(), x[1].numpy())  # not the rounded image
     np.testing.assert_allclose(y.numpy(), to_6dof(inverse(seq.poses[3]) @ seq.poses[4]),
                                atol=1e-6)
     np.testing.assert_allclose(ds.relative_poses("04")[3], inverse(seq.poses[3]) @ seq.poses[4])

@@ -75,6 +75,30 @@ def test_normalization_range_and_clipping():
     assert (inv[1:] == 0).all() and (lin[1:] == 0).all()  # empty pixels are 0
 
 
+def test_float16_depth_keeps_the_value_unrounded_and_the_nearest_still_wins():
+    r = np.array([1e-3, 40.0, 40.2, 99.9, 150.0])
+    pts = pixel_centre_points(4, 8, 10.0, -10.0, np.zeros(5, int), np.arange(5), r)
+    for normalization, exact in (("inverse", 255 * (1 - r / 100)), ("linear", 255 * r / 100)):
+        img = panoramic(pts, **SMALL, normalization=normalization, depth_dtype="float16")
+        assert img.dtype == np.float16 and (img[1:] == 0).all()
+        expected = np.clip(exact, 1, 255)
+        np.testing.assert_allclose(img[0, :5].astype(np.float32), expected, atol=0.07)
+        # 40 m and 40.2 m: one uint8 level (0.39 m) apart at most, here told apart
+        assert abs(float(img[0, 1]) - float(img[0, 2])) > 0.4
+        rounded = panoramic(pts, **SMALL, normalization=normalization)
+        assert np.abs(rounded[0, :5] - img[0, :5].astype(np.float32)).max() <= 0.5 + 0.07
+        near, far = point(20, 3, 5.0), point(20, 3, 5.3)
+        both = panoramic(np.array([far, near], np.float32), **SMALL,
+                         normalization=normalization, depth_dtype="float16")
+        alone = panoramic(np.array([near], np.float32), **SMALL,
+                          normalization=normalization, depth_dtype="float16")
+        np.testing.assert_array_equal(both, alone)
+    back = unproject(panoramic(pts[1:3], **SMALL, depth_dtype="float16"), max_range=100.0)
+    np.testing.assert_allclose(np.linalg.norm(back, axis=1), r[1:3], atol=0.03)
+    with pytest.raises(EncodingError, match="depth_dtype"):
+        panoramic(pts, **SMALL, depth_dtype="float32")
+
+
 def test_unproject_recovers_points_within_a_pixel():
     rng = np.random.default_rng(2)
     H, W, up, down, R = 64, 1800, 2.0, -24.9, 120.0

@@ -3,7 +3,7 @@
 ``encode(name, points, cfg)`` dispatches by name to the encoding of one model
 family (``ENCODINGS``); the individual functions take keywords too::
 
-    img = panoramic(points, cfg=cfg.encoding)           # (H, W) uint8, DeepPCO's input
+    img = panoramic(points, cfg=cfg.encoding)           # (H, W) uint8/float16, DeepPCO's input
     pts = pointnet_input(points, cfg.encoding.pointnet_points)   # (n, 3) float32
     grid = pointgrid(points, cfg)                       # (3K + 1, X, Y, Z) float32
 """
@@ -20,7 +20,8 @@ from pco.encodings.views import front_view, top_view
 
 #: encoding name -> the cfg.encoding fields that decide its output (the cache key)
 ENCODINGS = {
-    "panoramic": ("height", "width", "fov_up", "fov_down", "max_range", "normalization"),
+    "panoramic": ("height", "width", "fov_up", "fov_down", "max_range", "normalization",
+                  "depth_dtype"),
     "pointnet": ("pointnet_points", "pointnet_sampling"),
     "pointgrid": ("grid_size", "grid_points", "grid_extent"),
 }
@@ -44,7 +45,7 @@ def output_spec(name: str, cfg) -> tuple[tuple[int, ...], np.dtype]:
     """Shape and dtype of one encoded scan, without encoding anything (to size a cache)."""
     enc = getattr(cfg, "encoding", cfg)
     if name == "panoramic":
-        return (enc.height, enc.width), np.dtype(np.uint8)
+        return (enc.height, enc.width), np.dtype(enc.depth_dtype)
     if name == "pointnet":
         return (enc.pointnet_points, 3), np.dtype(np.float32)
     if name == "pointgrid":

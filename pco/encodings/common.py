@@ -113,24 +113,34 @@ def positive_int(value, name: str) -> int:
     return int(value)
 
 
-def quantize_depth(r: np.ndarray, max_range: float, normalization: str) -> np.ndarray:
-    """Range (m) -> uint8 depth value; 0 stays free to mean "no return".
+#: how a depth value is stored: the suite's 255 integer levels, or the same [0, 255] scale
+#: unrounded (Section III-A: "normalized depth values to the range [0, 255]")
+DEPTH_DTYPES = ("uint8", "float16")
 
-    inverse (the paper's choice, Section III-A): ``v = clip(round(255 * (1 - r / R)), 1, 255)``,
+
+def quantize_depth(r: np.ndarray, max_range: float, normalization: str,
+                   dtype: str = "uint8") -> np.ndarray:
+    """Range (m) -> depth value in [1, 255]; 0 stays free to mean "no return".
+
+    inverse (the paper's choice, Section III-A): ``v = clip(255 * (1 - r / R), 1, 255)``,
     so near points are bright and anything at or beyond R is 1 (clipped, still a return).
-    linear: ``v = clip(round(255 * r / R), 1, 255)``, far points bright.
-    One step is R / 255 (0.47 m at R = 120 m).
+    linear: ``v = clip(255 * r / R, 1, 255)``, far points bright.
+    ``dtype`` uint8 rounds v to an integer, one step R / 255 (0.47 m at R = 120 m);
+    float16 keeps it unrounded, steps of 2^-3 near 255 (0.06 m at R = 120 m) and finer below.
     """
+    if dtype not in DEPTH_DTYPES:
+        raise EncodingError(f"depth_dtype: expected one of {', '.join(DEPTH_DTYPES)}, got {dtype!r}")
+    half = np.float32(0.5 if dtype == "uint8" else 0.0)  # + 0.5, then truncation: rounding
     if normalization == "inverse":
         v = r * np.float32(-255.0 / max_range)
-        v += np.float32(255.5)
+        v += np.float32(255.0) + half
     elif normalization == "linear":
         v = r * np.float32(255.0 / max_range)
-        v += np.float32(0.5)
+        v += half
     else:
         raise EncodingError(f"normalization: expected 'inverse' or 'linear', got {normalization!r}")
     np.clip(v, 1.0, 255.0, out=v)
-    return v.astype(np.uint8)
+    return v.astype(np.uint8 if dtype == "uint8" else np.float16)
 
 
 def dequantize_depth(v: np.ndarray, max_range: float, normalization: str) -> np.ndarray:
@@ -148,16 +158,20 @@ def dequantize_depth(v: np.ndarray, max_range: float, normalization: str) -> np.
 def scatter_nearest(flat_index: np.ndarray, value: np.ndarray, size: int, normalization: str):
     """Nearest point wins per pixel, without sorting.
 
-    With inverse normalization nearer means a larger uint8, so "nearest wins" is a
+    With inverse normalization nearer means a larger value, so "nearest wins" is a
     per-pixel maximum (one ``np.maximum.at``); with linear it is a minimum over the
-    non-zero values, done as a maximum of ``256 - v``. Values of 0 never win.
+    non-zero values, done as a maximum of ``256 - v``. Values of 0 never win. The image
+    has the values' dtype (uint8 or float16).
     """
-    img = np.zeros(size, dtype=np.uint8)
     if normalization == "inverse":
+        img = np.zeros(size, dtype=value.dtype)
         np.maximum.at(img, flat_index, value)
         return img
-    flipped = np.where(value > 0, np.uint8(255) - value + np.uint8(1), np.uint8(0))
-    np.maximum.at(img, flat_index, flipped.astype(np.uint8))
+    # linear: a maximum of 256 - v, in a wider type (exact for uint8 and float16 alike)
+    work = np.float32 if value.dtype == np.float16 else np.int16
+    flipped = np.where(value > 0, 256 - value.astype(work), 0).astype(work)
+    img = np.zeros(size, dtype=work)
+    np.maximum.at(img, flat_index, flipped)
     nz = img > 0
-    img[nz] = np.uint8(255) - img[nz] + np.uint8(1)
-    return img
+    img[nz] = 256 - img[nz]
+    return img.astype(value.dtype)

@@ -16,29 +16,32 @@ Conventions fixed here (the paper leaves them open):
   at ``fov_down``); points farther outside are dropped (``stats.outside``);
 - several points in one pixel: the nearest wins;
 - depth: ``common.quantize_depth`` (inverse: near -> 255, ``max_range`` and beyond
-  -> 1, empty pixel 0). Ranges beyond ``max_range`` are clipped, not dropped.
+  -> 1, empty pixel 0), rounded to uint8 or kept unrounded in float16
+  (``depth_dtype``). Ranges beyond ``max_range`` are clipped, not dropped.
 
 ``unproject`` is the inverse: a pixel centre and its depth back to a point,
-exact to within half a pixel in angle and one depth step (max_range / 255).
+exact to within half a pixel in angle and one depth step (max_range / 255; float16: a
+fraction of it).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from pco.encodings.common import (EncodingError, EncodingStats, check_points, dequantize_depth,
-                                  is_config, positive_int, quantize_depth, resolve,
-                                  scatter_nearest, split_xyz)
+from pco.encodings.common import (DEPTH_DTYPES, EncodingError, EncodingStats, check_points,
+                                  dequantize_depth, is_config, positive_int, quantize_depth,
+                                  resolve, scatter_nearest, split_xyz)
 
 DEFAULTS = dict(height=64, width=1800, fov_up=2.0, fov_down=-24.9, max_range=120.0,
-                normalization="inverse")
+                normalization="inverse", depth_dtype="uint8")
 
 
-def _params(cfg, height, width, fov_up, fov_down, max_range, normalization, where):
+def _params(cfg, height, width, fov_up, fov_down, max_range, normalization, where,
+            depth_dtype="uint8"):
     if is_config(height):  # panoramic(points, cfg.encoding) positionally
         cfg, height = height, DEFAULTS["height"]
     given = dict(height=height, width=width, fov_up=fov_up, fov_down=fov_down,
-                 max_range=max_range, normalization=normalization)
+                 max_range=max_range, normalization=normalization, depth_dtype=depth_dtype)
     p = resolve(cfg, DEFAULTS, given, where)
     p["height"] = positive_int(p["height"], f"{where}: height")
     p["width"] = positive_int(p["width"], f"{where}: width")
@@ -49,6 +52,9 @@ def _params(cfg, height, width, fov_up, fov_down, max_range, normalization, wher
     if p["normalization"] not in ("inverse", "linear"):
         raise EncodingError(f"{where}: normalization must be 'inverse' or 'linear', "
                             f"got {p['normalization']!r}")
+    if p["depth_dtype"] not in DEPTH_DTYPES:
+        raise EncodingError(f"{where}: depth_dtype must be one of {', '.join(DEPTH_DTYPES)}, "
+                            f"got {p['depth_dtype']!r}")
     return p
 
 
@@ -75,17 +81,19 @@ def _pixels(points, p):
 
 
 def panoramic(points, height=64, width=1800, fov_up=2.0, fov_down=-24.9, max_range=120.0,
-              normalization="inverse", *, cfg=None, return_stats=False):
-    """(N, 3+) points -> (height, width) uint8 panoramic depth image (Eqs. (1)-(4)).
+              normalization="inverse", depth_dtype="uint8", *, cfg=None, return_stats=False):
+    """(N, 3+) points -> (height, width) panoramic depth image (Eqs. (1)-(4)), depth values
+    in [1, 255] (0: no return) stored as ``depth_dtype``: uint8 rounds them, float16 not.
 
     ``cfg`` (a ``Config`` or ``EncodingConfig``, also accepted in place of ``height``)
     supplies every parameter at once. With ``return_stats=True`` returns
     ``(image, EncodingStats)``. NaN/inf points are dropped and counted; an empty
     scan gives an all-zero image.
     """
-    p = _params(cfg, height, width, fov_up, fov_down, max_range, normalization, "panoramic")
+    p = _params(cfg, height, width, fov_up, fov_down, max_range, normalization, "panoramic",
+                depth_dtype)
     flat, r, inside, invalid, n = _pixels(points, p)
-    value = quantize_depth(r, p["max_range"], p["normalization"])
+    value = quantize_depth(r, p["max_range"], p["normalization"], p["depth_dtype"])
     value *= inside  # out-of-view points become 0, which never wins a pixel
     img = scatter_nearest(flat, value, p["height"] * p["width"], p["normalization"])
     img = img.reshape(p["height"], p["width"])
@@ -118,8 +126,8 @@ def unproject(image, cfg=None, *, height=None, width=None, fov_up=2.0, fov_down=
               max_range=120.0, normalization="inverse"):
     """Panoramic image -> (M, 3) float32 points, one per non-empty pixel, at the pixel centre.
 
-    A uint8 image is read with the depth normalization; a float image (``range_image``)
-    holds metres. Height and width come from the image.
+    A uint8 or float16 image (``panoramic``) is read with the depth normalization; a
+    float32 image (``range_image``) holds metres. Height and width come from the image.
     """
     image = np.asarray(image)
     if image.ndim != 2:
@@ -132,7 +140,7 @@ def unproject(image, cfg=None, *, height=None, width=None, fov_up=2.0, fov_down=
         raise EncodingError(f"unproject: image is {H}x{W} but the config says "
                             f"{p['height']}x{p['width']}")
     rows, cols = np.nonzero(image)
-    if image.dtype == np.uint8:
+    if image.dtype in (np.uint8, np.float16):
         r = dequantize_depth(image[rows, cols], p["max_range"], p["normalization"])
     else:
         r = image[rows, cols].astype(np.float32)
