@@ -209,3 +209,81 @@ class YawRotated(Dataset):
         items = (self.dataset.__getitems__(index.tolist()) if hasattr(self.dataset, "__getitems__")
                  else [self.dataset[int(i)] for i in index])
         return self._turn(items, index)
+
+
+def scale_input(x: torch.Tensor, scale: torch.Tensor, normalization: str) -> torch.Tensor:
+    """Panoramic pairs (B, ..., H, W) in [0, 1] (``PairDataset``) of the world scaled by
+    ``scale`` (B,) about the sensor: every range times s, every pixel in place.
+
+    inverse: ``x = 1 - r / R`` becomes ``1 - s (1 - x)``; linear: ``x = r / R`` becomes ``s x``.
+    Empty pixels stay 0, and a clipped return (at or beyond R, the value 1/255 inverse or 1
+    linear) stays clipped: where it really was is not known.
+    """
+    s = scale.to(x.dtype).reshape(-1, *([1] * (x.ndim - 1)))
+    low, high = torch.tensor(1.0 / 255.0, dtype=x.dtype), torch.tensor(1.0, dtype=x.dtype)
+    if normalization == "inverse":
+        clipped = x <= low * 1.5
+        out = (1.0 - s * (1.0 - x)).clamp(low, high)
+        out = torch.where(clipped, low, out)
+    elif normalization == "linear":
+        clipped = x >= high - 0.5 / 255.0
+        out = torch.where(clipped, high, (s * x).clamp(low, high))
+    else:
+        raise AugmentError(f"scale augmentation: unknown normalization {normalization!r}")
+    return torch.where(x > 0, out, x)
+
+
+def scale_target(y: torch.Tensor, scale: torch.Tensor) -> torch.Tensor:
+    """Relative poses (B, [T,] 6) in the scaled world: translation times s, rotation as it is."""
+    s = scale.to(y.dtype).reshape(-1, *([1] * (y.ndim - 1)))
+    return torch.cat([y[..., :3] * s, y[..., 3:]], dim=-1)
+
+
+class ScaledWorld(Dataset):
+    """``dataset`` with every item's world scaled about the sensor by a random factor
+    ``s = exp(u)``, ``u`` uniform in ``[-max_log, max_log]``, the target's translation scaled
+    with it (``scale_input``, ``scale_target``).
+
+    A similarity keeps every azimuth and elevation, so the panoramic image of a scaled world
+    is the same pixels at s times the range: exact for this encoding (up to the depth clip at
+    ``max_range``). The same street is then seen at other speeds, so a forward step has to be
+    read from the scans, not from which street it is; the sensor's height over the ground
+    scales too (1.73 s m), so this is a larger world, not the same one driven faster (frame
+    skips, ``train.skips``). Each item draws s from ``(seed, index, how often it was drawn)``.
+    """
+
+    def __init__(self, dataset: Dataset, encoding: str, normalization: str, max_log: float,
+                 seed: int = 0):
+        if encoding != "panoramic":
+            raise AugmentError(f"train.scale_aug: exact for the panoramic encoding only, not "
+                               f"{encoding!r}; set train.scale_aug: 0 for this model")
+        self.dataset, self.normalization = dataset, normalization
+        self.max_log, self.seed = float(max_log), int(seed)
+        self._draws = np.zeros(len(dataset), dtype=np.int64)
+
+    def __len__(self) -> int:
+        return len(self.dataset)
+
+    def _factors(self, index: np.ndarray) -> torch.Tensor:
+        out = np.empty(len(index))
+        for j, i in enumerate(index):
+            rng = np.random.default_rng([self.seed, 19, int(i), int(self._draws[i])])
+            out[j] = np.exp(rng.uniform(-self.max_log, self.max_log))
+            self._draws[i] += 1
+        return torch.from_numpy(out)
+
+    def _scale(self, items: list, index: np.ndarray) -> list:
+        x = torch.stack([it[0] for it in items])
+        y = torch.stack([it[1] for it in items])
+        s = self._factors(index)
+        return list(zip(scale_input(x, s, self.normalization), scale_target(y, s)))
+
+    def __getitem__(self, index):
+        index = int(index) % len(self)
+        return self._scale([self.dataset[index]], np.array([index]))[0]
+
+    def __getitems__(self, indices):
+        index = np.asarray(indices) % len(self)
+        items = (self.dataset.__getitems__(index.tolist()) if hasattr(self.dataset, "__getitems__")
+                 else [self.dataset[int(i)] for i in index])
+        return self._scale(items, index)

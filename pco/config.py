@@ -93,6 +93,7 @@ class TrainConfig:
     skips: list[int] = field(default_factory=lambda: [1])  # training pairs (i, i+k) (PairDataset)
     skips_in_range: bool = False  # longer skips only up to the fastest first-skip step
     yaw_aug: float = 0.0  # deg: each pair turned about z by up to this (augment.YawRotated)
+    scale_aug: float = 0.0  # each pair's world scaled by exp(+-this) at most (augment.ScaledWorld)
     weight_decay: float = 0.0  # decoupled weight decay (AdamW) per step, x lr; 0: Adam as V-B
     val_fraction: float = 0.0  # held-out tail of each training drive; 0: keep the last epoch
     standardize: bool = False  # inputs standardized by two training-set scalars (PoseModel)
@@ -257,6 +258,7 @@ def _validate(cfg: Config) -> None:
         (cfg.model.translation in TRANSLATIONS, f"model.translation: {'|'.join(TRANSLATIONS)}"),
         (0.0 <= t.val_fraction < 1.0, "train.val_fraction must be in [0, 1)"),
         (0.0 <= t.yaw_aug <= 180.0, "train.yaw_aug must be in [0, 180] degrees"),
+        (0.0 <= t.scale_aug <= 1.0, "train.scale_aug must be in [0, 1] (a log scale factor)"),
         (bool(t.skips) and all(isinstance(k, int) and k >= 1 for k in t.skips)
          and len(set(t.skips)) == len(t.skips), "train.skips must be distinct integers >= 1"),
         (0.0 < t.corruption_fraction <= 1.0, "train.corruption_fraction must be in (0, 1]"),

@@ -124,7 +124,7 @@ def make_datasets(cfg: Config, model_name: str, split: Split, window: int,
                   reverse_aug: bool, mirror_aug: bool = False) -> tuple[Dataset, Dataset | None]:
     """Training pieces (reversed and mirrored too, if asked; a fraction from corrupted scans
     under ``train.corruption_aug``) and validation pieces (clean, as they are)."""
-    from pco.augment import CorruptionMix, Mirrored, YawRotated
+    from pco.augment import CorruptionMix, Mirrored, ScaledWorld, YawRotated
 
     skips = cfg.train.skips
     train = _subset(cfg, model_name, split.train, window, reverse_aug, skips=skips)
@@ -136,6 +136,9 @@ def make_datasets(cfg: Config, model_name: str, split: Split, window: int,
         train = Mirrored(train, encoding_of(model_name), cfg.encoding.grid_extent)
     if cfg.train.yaw_aug and train is not None:
         train = YawRotated(train, encoding_of(model_name), cfg.train.yaw_aug, cfg.train.seed)
+    if cfg.train.scale_aug and train is not None:
+        train = ScaledWorld(train, encoding_of(model_name), cfg.encoding.normalization,
+                            cfg.train.scale_aug, cfg.train.seed)
     return train, _subset(cfg, model_name, split.val, window, False)
 
 

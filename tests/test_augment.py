@@ -353,3 +353,70 @@ def test_mirroring_keeps_the_inputs_dtype():
     x = torch.tensor([[2.0, 4.0, -1.0]], dtype=torch.bfloat16)
     mirrored = mirror_input(x, "pointnet")
     assert mirrored.dtype == torch.bfloat16 and mirrored.tolist() == [[2.0, -4.0, -1.0]]
+
+
+def test_the_scaled_panorama_is_the_panorama_of_the_scaled_world():
+    from pco.augment import scale_input, scale_target
+
+    rng = np.random.default_rng(5)
+    rows, cols = rng.integers(0, H, 400), rng.permutation(W * H)[:400] % W
+    theta = np.pi - (cols + 0.5) * 2 * np.pi / W  # pixel centres, as above
+    phi = np.deg2rad(UP - (rows + 0.5) * (UP - DOWN) / H)
+    r = rng.uniform(2, 38, 400)  # inside max_range at both scales below
+    xyz = np.stack([r * np.cos(phi) * np.cos(theta), r * np.cos(phi) * np.sin(theta),
+                    r * np.sin(phi)], 1)
+    kw = dict(height=H, width=W, fov_up=UP, fov_down=DOWN, max_range=50.0, depth_dtype="float16")
+    for normalization in ("inverse", "linear"):
+        image = panoramic(np.c_[xyz, np.zeros(400)].astype(np.float32), **kw,
+                          normalization=normalization).astype(np.float32) / 255
+        assert (image > 0).sum() > 300
+        for s in (0.75, 1.3):
+            world = panoramic(np.c_[s * xyz, np.zeros(400)].astype(np.float32), **kw,
+                              normalization=normalization).astype(np.float32) / 255
+            got = scale_input(torch.tensor(image[None, None]), torch.tensor([s]),
+                              normalization)[0, 0].numpy()
+            assert np.array_equal(got > 0, world > 0)  # the same pixels, empty ones stay 0
+            assert np.abs(got - world).max() * 50.0 < 0.03  # metres: float16's rounding only
+    # clipped returns (at or beyond max_range) stay clipped: their true range is unknown
+    x = torch.tensor([[[[0.0, 1 / 255, 0.5, 1.0]]]])
+    got = scale_input(x, torch.tensor([0.5]), "inverse")[0, 0, 0]
+    assert got.tolist() == pytest.approx([0.0, 1 / 255, 0.75, 1.0])
+    got = scale_input(torch.tensor([[[[0.0, 1.0, 0.5, 0.8]]]]), torch.tensor([1.5]), "linear")
+    assert got[0, 0, 0].tolist() == pytest.approx([0.0, 1.0, 0.75, 1.0])
+    with pytest.raises(AugmentError, match="normalization"):
+        scale_input(x, torch.tensor([0.5]), "log")
+    # the pose between two scans of the scaled world: s t, the same rotation
+    T = from_6dof(np.array([[1.2, -0.1, 0.03, 0.004, -0.002, 0.03]]))
+    scaled = T.copy()
+    scaled[:, :3, 3] *= 1.3
+    got = scale_target(torch.tensor([[1.2, -0.1, 0.03, 0.004, -0.002, 0.03]], dtype=torch.float64),
+                       torch.tensor([1.3], dtype=torch.float64))
+    assert np.abs(got.numpy() - to_6dof(scaled)).max() < 1e-12
+
+
+def test_scaled_world_draws_its_factors_within_bounds_reproducibly_per_draw():
+    from pco.augment import ScaledWorld
+
+    base = _Recording(n=6, width=8)
+    base.x = base.x / base.x.max() * 0.9 + 0.05  # inside (0, 1): every pixel a return
+    ds = ScaledWorld(base, "panoramic", "inverse", max_log=0.3, seed=4)
+    factors = []
+    for _ in range(20):
+        for i in range(6):
+            _, y = ds[i]
+            factors.append(float(y[0] / base.y[i, 0]) if base.y[i, 0] else None)
+            assert torch.allclose(y[3:], base.y[i, 3:])  # the rotation is never scaled
+    seen = np.array([f for f in factors if f is not None])
+    assert seen.min() >= np.exp(-0.3) - 1e-6 and seen.max() <= np.exp(0.3) + 1e-6
+    assert seen.min() < 0.85 and seen.max() > 1.2  # the range is used, both ways
+    twin = ScaledWorld(_Recording(n=6, width=8), "panoramic", "inverse", 0.3, seed=4)
+    twin.dataset.x = base.x
+    batch = twin.__getitems__([2, 5, 2])  # index 2's first and second draw
+    one = ScaledWorld(_Recording(n=6, width=8), "panoramic", "inverse", 0.3, seed=4)
+    one.dataset.x = base.x
+    expected = [one[2], one[5], one[2]]
+    for (x, y), (ex, ey) in zip(batch, expected):
+        assert torch.equal(x, ex) and torch.equal(y, ey)
+    assert not torch.equal(batch[0][1], batch[2][1])  # another epoch, another factor
+    with pytest.raises(AugmentError, match="panoramic encoding only"):
+        ScaledWorld(base, "pointnet", "inverse", 0.2)

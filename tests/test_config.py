@@ -200,6 +200,9 @@ HELD_OUT = ("data.held_out: sequence numbers, with data.val \\(which picks the e
     ({"train.lr_schedule": "linear"}, r"train.lr_schedule: step\|cosine"),
     ({"train.yaw_aug": 180.5}, r"train.yaw_aug must be in \[0, 180\] degrees"),
     ({"train.yaw_aug": -1.0}, r"train.yaw_aug must be in \[0, 180\] degrees"),
+    ({"train.scale_aug": -0.1}, r"train.scale_aug must be in \[0, 1\] \(a log scale factor\)"),
+    ({"train.scale_aug": 1.5}, r"train.scale_aug must be in \[0, 1\] \(a log scale factor\)"),
+    ({"encoding.depth_dtype": "float32"}, r"encoding.depth_dtype: uint8\|float16"),
     ({"train.skips": []}, "train.skips must be distinct integers >= 1"),
     ({"train.skips": [0, 1]}, "train.skips must be distinct integers >= 1"),
     ({"train.skips": [1, 1]}, "train.skips must be distinct integers >= 1"),
@@ -245,6 +248,7 @@ def test_every_bad_setting_is_named(override, message):
     {"data.test": ["04"], "curve.held_out": ["10"]}, {"eval.segment_lengths": [0.5]},
     {"data.train": ["00", "04", "10"]},  # every drive: a subset too
     {"train.lr_schedule": "cosine"}, {"train.yaw_aug": 0.0}, {"train.yaw_aug": 180.0},
+    {"train.scale_aug": 0.0}, {"train.scale_aug": 1.0}, {"encoding.depth_dtype": "float16"},
     {"train.skips": [1, 3]}, {"train.skips": [2]},
     {"data.sequences": ["00", "04", "08", "10"], "data.val": ["08"]},
     {"data.test": ["00", "04", "10"], "curve.train": [], "curve.held_out": ["01"]}])

@@ -142,6 +142,8 @@ def test_a_curve_made_before_a_new_setting_is_not_stale_until_that_setting_chang
     saved = json.loads(json.dumps(curve.identity(cfg)))
     del saved["training"]["train"]["yaw_aug"]  # as written by a pco without that setting
     del saved["training"]["train"]["skips"]
+    del saved["training"]["train"]["scale_aug"]
+    del saved["training"]["encoding"]["depth_dtype"]
     assert all(curve.same_identity(saved, curve.identity(cfg)).values())
     changed = with_overrides(cfg, {"train.yaw_aug": 90.0})
     same = curve.same_identity(saved, curve.identity(changed))

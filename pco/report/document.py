@@ -21,7 +21,9 @@ def recipes_markdown(cfg) -> str:
     for model in dict.fromkeys((*ex.TABLE_I_MODELS, *ex.TABLE_III_MODELS)):
         t = for_model(cfg, model).train
         extras = [name for name, on in (("reverse", t.reverse_aug), ("mirror", t.mirror_aug),
-                                        (f"yaw up to {t.yaw_aug:g} deg", t.yaw_aug)) if on]
+                                        (f"yaw up to {t.yaw_aug:g} deg", t.yaw_aug),
+                                        (f"world scaled by up to exp(+-{t.scale_aug:g})",
+                                         t.scale_aug)) if on]
         schedule = ("to zero on a cosine" if t.lr_schedule == "cosine"
                     else f"halved every {t.lr_step}")
         pairs = f", pairs (i, i + k) for k in {t.skips}" if t.skips != [1] else ""
