@@ -1,5 +1,6 @@
 """Augmentations: each training pair also seen mirrored left to right, turned about z
-(``YawRotated``), or from corrupted scans (``CorruptionMix``).
+(``YawRotated``), in a scaled world (``ScaledWorld``), or from corrupted scans
+(``CorruptionMix``).
 
 Mirroring the world in the Velodyne x-z plane (y -> -y, the reflection ``S = diag(1, -1, 1)``)
 turns a relative pose ``T`` into ``S T S``: the translation becomes ``(tx, -ty, tz)`` and,
@@ -160,7 +161,46 @@ def yaw_target(y: torch.Tensor, angle: np.ndarray) -> torch.Tensor:
     return torch.from_numpy(to_6dof(R @ T @ np.swapaxes(R, -1, -2))).to(y.dtype)
 
 
-class YawRotated(Dataset):
+class _Redrawn(Dataset):
+    """``dataset`` with every item changed by a random draw of its own (``_change``), drawn
+    from ``(seed, tag, index, how often it was drawn)``: another draw every epoch, the same
+    run after run. A batch is gathered from ``dataset`` at once and changed at once."""
+
+    tag = 0  # one stream of draws per augmentation
+
+    def __init__(self, dataset: Dataset, seed: int = 0):
+        self.dataset, self.seed = dataset, int(seed)
+        self._draws = np.zeros(len(dataset), dtype=np.int64)
+
+    def __len__(self) -> int:
+        return len(self.dataset)
+
+    def _rngs(self, index: np.ndarray):
+        """One generator per item of ``index``, each item's draw count advanced."""
+        for i in index:
+            yield np.random.default_rng([self.seed, self.tag, int(i), int(self._draws[i])])
+            self._draws[i] += 1
+
+    def _change(self, x: torch.Tensor, y: torch.Tensor, index: np.ndarray):
+        raise NotImplementedError
+
+    def _apply(self, items: list, index: np.ndarray) -> list:
+        x = torch.stack([it[0] for it in items])
+        y = torch.stack([it[1] for it in items])
+        return list(zip(*self._change(x, y, index)))
+
+    def __getitem__(self, index):
+        index = int(index) % len(self)
+        return self._apply([self.dataset[index]], np.array([index]))[0]
+
+    def __getitems__(self, indices):
+        index = np.asarray(indices) % len(self)
+        items = (self.dataset.__getitems__(index.tolist()) if hasattr(self.dataset, "__getitems__")
+                 else [self.dataset[int(i)] for i in index])
+        return self._apply(items, index)
+
+
+class YawRotated(_Redrawn):
     """``dataset`` with both scans of every item turned about the sensor's z axis by a random
     whole number of panorama columns, at most ``max_deg`` either way, the target turned with
     them (``yaw_target``): an exact augmentation of the panoramic encoding, whose column
@@ -173,42 +213,24 @@ class YawRotated(Dataset):
     every epoch, the same run after run.
     """
 
+    tag = 17
+
     def __init__(self, dataset: Dataset, encoding: str, max_deg: float, seed: int = 0):
         if encoding != "panoramic":
             raise AugmentError(f"train.yaw_aug: exact for the panoramic encoding only, not "
                                f"{encoding!r}; set train.yaw_aug: 0 for this model")
-        self.dataset, self.max_deg, self.seed = dataset, float(max_deg), int(seed)
-        self._draws = np.zeros(len(dataset), dtype=np.int64)
-
-    def __len__(self) -> int:
-        return len(self.dataset)
+        super().__init__(dataset, seed)
+        self.max_deg = float(max_deg)
 
     def _columns(self, index: np.ndarray, width: int) -> np.ndarray:
         most = int(np.floor(self.max_deg / 360.0 * width))
-        out = np.empty(len(index), dtype=np.int64)
-        for j, i in enumerate(index):
-            rng = np.random.default_rng([self.seed, 17, int(i), int(self._draws[i])])
-            out[j] = rng.integers(-most, most + 1)
-            self._draws[i] += 1
-        return out
+        return np.array([rng.integers(-most, most + 1) for rng in self._rngs(index)],
+                        dtype=np.int64)
 
-    def _turn(self, items: list, index: np.ndarray) -> list:
-        x = torch.stack([it[0] for it in items])
-        y = torch.stack([it[1] for it in items])
+    def _change(self, x, y, index):
         k = self._columns(index, x.shape[-1])
         x = torch.stack([torch.roll(xi, -int(ki), dims=-1) for xi, ki in zip(x, k)])
-        y = yaw_target(y, 2 * np.pi * k / x.shape[-1])
-        return list(zip(x, y))
-
-    def __getitem__(self, index):
-        index = int(index) % len(self)
-        return self._turn([self.dataset[index]], np.array([index]))[0]
-
-    def __getitems__(self, indices):
-        index = np.asarray(indices) % len(self)
-        items = (self.dataset.__getitems__(index.tolist()) if hasattr(self.dataset, "__getitems__")
-                 else [self.dataset[int(i)] for i in index])
-        return self._turn(items, index)
+        return x, yaw_target(y, 2 * np.pi * k / x.shape[-1])
 
 
 def scale_input(x: torch.Tensor, scale: torch.Tensor, normalization: str) -> torch.Tensor:
@@ -239,7 +261,7 @@ def scale_target(y: torch.Tensor, scale: torch.Tensor) -> torch.Tensor:
     return torch.cat([y[..., :3] * s, y[..., 3:]], dim=-1)
 
 
-class ScaledWorld(Dataset):
+class ScaledWorld(_Redrawn):
     """``dataset`` with every item's world scaled about the sensor by a random factor
     ``s = exp(u)``, ``u`` uniform in ``[-max_log, max_log]``, the target's translation scaled
     with it (``scale_input``, ``scale_target``).
@@ -252,38 +274,20 @@ class ScaledWorld(Dataset):
     skips, ``train.skips``). Each item draws s from ``(seed, index, how often it was drawn)``.
     """
 
+    tag = 19
+
     def __init__(self, dataset: Dataset, encoding: str, normalization: str, max_log: float,
                  seed: int = 0):
         if encoding != "panoramic":
             raise AugmentError(f"train.scale_aug: exact for the panoramic encoding only, not "
                                f"{encoding!r}; set train.scale_aug: 0 for this model")
-        self.dataset, self.normalization = dataset, normalization
-        self.max_log, self.seed = float(max_log), int(seed)
-        self._draws = np.zeros(len(dataset), dtype=np.int64)
-
-    def __len__(self) -> int:
-        return len(self.dataset)
+        super().__init__(dataset, seed)
+        self.normalization, self.max_log = normalization, float(max_log)
 
     def _factors(self, index: np.ndarray) -> torch.Tensor:
-        out = np.empty(len(index))
-        for j, i in enumerate(index):
-            rng = np.random.default_rng([self.seed, 19, int(i), int(self._draws[i])])
-            out[j] = np.exp(rng.uniform(-self.max_log, self.max_log))
-            self._draws[i] += 1
-        return torch.from_numpy(out)
+        return torch.from_numpy(np.exp([rng.uniform(-self.max_log, self.max_log)
+                                        for rng in self._rngs(index)]))
 
-    def _scale(self, items: list, index: np.ndarray) -> list:
-        x = torch.stack([it[0] for it in items])
-        y = torch.stack([it[1] for it in items])
+    def _change(self, x, y, index):
         s = self._factors(index)
-        return list(zip(scale_input(x, s, self.normalization), scale_target(y, s)))
-
-    def __getitem__(self, index):
-        index = int(index) % len(self)
-        return self._scale([self.dataset[index]], np.array([index]))[0]
-
-    def __getitems__(self, indices):
-        index = np.asarray(indices) % len(self)
-        items = (self.dataset.__getitems__(index.tolist()) if hasattr(self.dataset, "__getitems__")
-                 else [self.dataset[int(i)] for i in index])
-        return self._scale(items, index)
+        return scale_input(x, s, self.normalization), scale_target(y, s)
