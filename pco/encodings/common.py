@@ -129,7 +129,8 @@ def quantize_depth(r: np.ndarray, max_range: float, normalization: str,
     float16 keeps it unrounded, steps of 2^-3 near 255 (0.06 m at R = 120 m) and finer below.
     """
     if dtype not in DEPTH_DTYPES:
-        raise EncodingError(f"depth_dtype: expected one of {', '.join(DEPTH_DTYPES)}, got {dtype!r}")
+        raise EncodingError(f"depth_dtype: expected one of {', '.join(DEPTH_DTYPES)}, "
+                            f"got {dtype!r}")
     half = np.float32(0.5 if dtype == "uint8" else 0.0)  # + 0.5, then truncation: rounding
     if normalization == "inverse":
         v = r * np.float32(-255.0 / max_range)
