@@ -5,8 +5,8 @@
 # nine held-out drives (08, 09 and the synthetic world's 11-14, 16-18: README, "Nine held-out
 # drives") batch 16, 16x256 images and reversed pairs were kept (without them: 0.154 m against
 # 0.107 at the same steps), no dropout, 120 m depth, frame skips inside the training speeds,
-# fourteen training drives at the same steps, unrounded depth and scaled worlds were not; the
-# baselines' per-model recipes below are kept on the held-out
+# fourteen training drives at the same steps, unrounded depth, scaled worlds and k = 10 or
+# 1000 in Eq. (6) were not; the baselines' per-model recipes below are kept on the held-out
 # drives 08 and 09, all but PointGrid's, still provisional (README, "The training recipe").
 name: quick
 data:
