@@ -495,3 +495,15 @@ def test_the_report_header_names_deeppcos_epochs_where_its_recipe_differs_from_t
     assert epochs_line(cfg) == "DeepPCO 5 epochs, the others 3"
     cfg = load_config("tiny", {"train.epochs": 3, "recipes": {"pointnet": {"epochs": 4}}})
     assert epochs_line(cfg) == "DeepPCO 3 epochs, the others 3/4"
+
+
+def test_the_recipe_lines_name_each_augmentation_that_is_on():
+    from pco.report.document import recipes_markdown
+
+    plain = recipes_markdown(load_config("tiny", {"train.reverse_aug": False,
+                                                  "train.mirror_aug": False}))
+    assert "yaw up to" not in plain and "world scaled" not in plain
+    assert "augmentation: none" in plain
+    on = recipes_markdown(load_config("tiny", {"train.yaw_aug": 30.0, "train.scale_aug": 0.2}))
+    deeppco = next(line for line in on.splitlines() if line.startswith("- `deeppco`"))
+    assert "yaw up to 30 deg" in deeppco and "world scaled by up to exp(+-0.2)" in deeppco
