@@ -383,6 +383,8 @@ def test_the_scaled_panorama_is_the_panorama_of_the_scaled_world():
     assert got.tolist() == pytest.approx([0.0, 1 / 255, 0.75, 1.0])
     got = scale_input(torch.tensor([[[[0.0, 1.0, 0.5, 0.8]]]]), torch.tensor([1.5]), "linear")
     assert got[0, 0, 0].tolist() == pytest.approx([0.0, 1.0, 0.75, 1.0])
+    got = scale_input(torch.tensor([[[[1 / 255, 0.5]]]]), torch.tensor([0.5]), "linear")
+    assert got[0, 0, 0].tolist() == pytest.approx([1 / 255, 0.25])  # the nearest stays a return
     with pytest.raises(AugmentError, match="normalization"):
         scale_input(x, torch.tensor([0.5]), "log")
     # the pose between two scans of the scaled world: s t, the same rotation
@@ -392,6 +394,11 @@ def test_the_scaled_panorama_is_the_panorama_of_the_scaled_world():
     got = scale_target(torch.tensor([[1.2, -0.1, 0.03, 0.004, -0.002, 0.03]], dtype=torch.float64),
                        torch.tensor([1.3], dtype=torch.float64))
     assert np.abs(got.numpy() - to_6dof(scaled)).max() < 1e-12
+    window = torch.arange(2 * 3 * 6, dtype=torch.float64).reshape(2, 3, 6)  # DeepVO: (B, T, 6)
+    got = scale_target(window, torch.tensor([2.0, 0.5], dtype=torch.float64))
+    assert got.shape == (2, 3, 6) and torch.equal(got[..., 3:], window[..., 3:])
+    assert torch.equal(got[0, :, :3], 2 * window[0, :, :3])
+    assert torch.equal(got[1, :, :3], 0.5 * window[1, :, :3])
 
 
 def test_scaled_world_draws_its_factors_within_bounds_reproducibly_per_draw():
@@ -420,3 +427,9 @@ def test_scaled_world_draws_its_factors_within_bounds_reproducibly_per_draw():
     assert not torch.equal(batch[0][1], batch[2][1])  # another epoch, another factor
     with pytest.raises(AugmentError, match="panoramic encoding only"):
         ScaledWorld(base, "pointnet", "inverse", 0.2)
+    plain = ScaledWorld(_Recording(n=6, width=8), "panoramic", "inverse", 0.3)
+    seeded = ScaledWorld(_Recording(n=6, width=8), "panoramic", "inverse", 0.3, seed=0)
+    assert all(torch.equal(plain[i][1], seeded[i][1]) for i in range(6))  # the default seed: 0
+    first = ScaledWorld(_Recording(n=6, width=8), "panoramic", "inverse", 0.3, seed=0)
+    other = ScaledWorld(_Recording(n=6, width=8), "panoramic", "inverse", 0.3, seed=1)
+    assert any(not torch.equal(other[i][1], first[i][1]) for i in range(1, 6))  # its own draws
