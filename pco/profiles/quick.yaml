@@ -5,10 +5,10 @@
 # nine held-out drives (08, 09 and the synthetic world's 11-14, 16-18: README, "Nine held-out
 # drives") batch 16, 16x256 images and reversed pairs were kept (without them: 0.154 m against
 # 0.107 at the same steps), no dropout, 120 m depth, frame skips inside the training speeds,
-# fourteen training drives at the same steps (at twice the steps and time: 0.096 m), unrounded
-# depth, scaled worlds and k = 10 or 1000 in Eq. (6) were not; the baselines' per-model
-# recipes below are kept on the held-out drives 08 and 09, all but PointGrid's, still
-# provisional (README, "The training recipe").
+# fourteen training drives at the same steps (at twice and four times the steps and time:
+# 0.096 and 0.093 m), unrounded depth, scaled worlds and k = 10 or 1000 in Eq. (6) were not;
+# the baselines' per-model recipes below are kept on the held-out drives 08 and 09, all but
+# PointGrid's, still provisional (README, "The training recipe").
 name: quick
 data:
   sequences: ["00", "01", "02", "03", "04", "05", "06", "07", "08", "09", "10"]
