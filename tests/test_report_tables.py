@@ -249,13 +249,18 @@ def test_publish_rewrites_the_readme_block_and_twice_changes_nothing(report):
 
     out, folder, readme = report
     (folder / "stale").mkdir(parents=True)
+    (folder / "notebooks").mkdir()
+    (folder / "notebooks" / "01.ipynb").write_text("old")  # this run's: replaced
+    (folder / "notebooks" / "09.ipynb").write_text("curve")  # another command's: kept
     (folder.parent / f".{folder.name}.tmp" / "half").mkdir(parents=True)  # an interrupted run
     publish(out, folder, readme)
     first = readme.read_text()
     published = sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*"))
     assert published == ["REPORT.md", "config.yaml", "figures", "figures/a.png", "notebooks",
-                         "notebooks/01.ipynb", "tables", "tables/table_i.csv", "tables/table_i.md",
-                         "tables/table_i_validation.md"]
+                         "notebooks/01.ipynb", "notebooks/09.ipynb", "tables",
+                         "tables/table_i.csv", "tables/table_i.md", "tables/table_i_validation.md"]
+    assert (folder / "notebooks" / "01.ipynb").read_text() == "{}"
+    assert (folder / "notebooks" / "09.ipynb").read_text() == "curve"
     report = folder / "REPORT.md"
     # A: 0.17 / 0.1 and 0.1 / 0.1; B: 0.36 / 0.2 and 0.22 / 0.2
     assert first == "\n".join([

@@ -96,7 +96,8 @@ def publish(out: Path, folder: Path, readme: Path = README) -> Path:
     """Copy a results folder's report, tables, figures, executed notebooks and config into
     ``folder`` (no weights, no HTML), rewrite the README's results block from it and set every
     marked number of the README and the notebooks' Markdown from its tables
-    (``pco.quotes``)."""
+    (``pco.quotes``). An executed notebook already in ``folder`` that the run did not execute
+    (09, executed on the learning curve's report) is kept; everything else is replaced."""
     import shutil
 
     folder = Path(folder)
@@ -110,6 +111,10 @@ def publish(out: Path, folder: Path, readme: Path = README) -> Path:
     if (out / "notebooks").is_dir():  # the executed course, readable on the repository's page
         (tmp / "notebooks").mkdir()
         for nb in sorted((out / "notebooks").glob("*.ipynb")):
+            shutil.copy2(nb, tmp / "notebooks" / nb.name)
+    for nb in sorted((folder / "notebooks").glob("*.ipynb")):  # not this run's: another command's
+        if not (tmp / "notebooks" / nb.name).exists():
+            (tmp / "notebooks").mkdir(exist_ok=True)
             shutil.copy2(nb, tmp / "notebooks" / nb.name)
     shutil.rmtree(folder, ignore_errors=True)
     os.replace(tmp, folder)
