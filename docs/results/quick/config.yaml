@@ -62,6 +62,7 @@ encoding:
   fov_down: -24.9
   max_range: 40.0
   normalization: inverse
+  depth_dtype: uint8
   pointnet_points: 512
   pointnet_sampling: random
   grid_size:
@@ -97,6 +98,8 @@ train:
   - 1
   skips_in_range: false
   yaw_aug: 0.0
+  scale_aug: 0.0
+  weight_decay: 0.0
   val_fraction: 0.1
   standardize: true
   num_workers: 0
