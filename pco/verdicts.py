@@ -51,7 +51,9 @@ def _floor_row(table) -> str:
 
 def versus_floor(table, sequence: str) -> str:
     """DeepPCO's t_rel on ``sequence`` against the mean-motion predictor's and its rank among
-    the six networks (Table I, ``pco.tables.table_i`` with display names as index)."""
+    the six networks (Table I, ``pco.tables.table_i`` with display names as index). With a
+    "DeepPCO, mean of N seeds" row the floor is judged on that mean, not on one draw, and the
+    rank on the first seed's run, a single run like each other network's."""
     from pco.learned_prior import ordinal
 
     from pco.tables import HEADERS
@@ -65,10 +67,19 @@ def versus_floor(table, sequence: str) -> str:
     below = sum(table.loc[n, col] < floor for n in nets)
     worst = ("the worst" if rank == len(nets) else
              "the best" if rank == 1 else f"the {ordinal(rank)}")
-    return (f"On {sequence} DeepPCO's t_rel ({d:.3f} m) is {change(d, floor)} the mean-motion "
-            f"predictor's ({floor:.3f} m), so it is {'better' if d < floor else 'worse'} than "
-            f"knowing only the average motion; it is {worst} of the {len(nets)} networks, and "
-            f"{below} of the {len(nets)} get below that floor.")
+    means = [r for r in table.index if str(r).startswith("DeepPCO, mean of")]
+    if not means:
+        return (f"On {sequence} DeepPCO's t_rel ({d:.3f} m) is {change(d, floor)} the "
+                f"mean-motion predictor's ({floor:.3f} m), so it is "
+                f"{'better' if d < floor else 'worse'} than knowing only the average motion; it "
+                f"is {worst} of the {len(nets)} networks, and {below} of the {len(nets)} get "
+                "below that floor.")
+    m = table.loc[means[0], col]
+    return (f"On {sequence} {means[0]} has t_rel {m:.3f} m, {change(m, floor)} the mean-motion "
+            f"predictor's ({floor:.3f} m), so it is {'better' if m < floor else 'worse'} than "
+            f"knowing only the average motion; its first seed ({d:.3f} m) is {worst} of the "
+            f"{len(nets)} networks' single runs, and {below} of the {len(nets)} get below that "
+            "floor.")
 
 
 def held_out(validation, drives, val) -> str:

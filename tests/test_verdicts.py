@@ -26,6 +26,19 @@ def test_deeppco_against_the_floor_in_words():
     assert "50 % below" in better and "so it is better" in better and "the best of the 6" in better
 
 
+def test_the_floor_is_judged_on_deeppcos_mean_over_seeds_where_the_table_has_it():
+    table = pd.concat([table_i(0.205), pd.DataFrame({"04: t_rel (m)": {
+        "DeepPCO, mean of 3 seeds": 0.16}})])
+    line = verdicts.versus_floor(table, "04")
+    assert line == ("On 04 DeepPCO, mean of 3 seeds has t_rel 0.160 m, 8 % below the mean-motion "
+                    "predictor's (0.174 m), so it is better than knowing only the average motion; "
+                    "its first seed (0.205 m) is the 2nd of the 6 networks' single runs, and 0 of "
+                    "the 6 get below that floor.")
+    table.loc["DeepPCO, mean of 3 seeds", "04: t_rel (m)"] = 0.19  # the mean decides, not the seed
+    assert "9 % above" in verdicts.versus_floor(table, "04")
+    assert "so it is worse" in verdicts.versus_floor(table, "04")
+
+
 def test_the_held_out_verdict_ranks_deeppcos_mean_on_the_held_out_drives():
     table = pd.DataFrame({"val: t_rel (m)": [0.20, 0.11, 0.12, 0.18, 0.15],
                           "held out: t_rel (m)": [0.25, 0.16, 0.10, 0.20, 0.125]},
