@@ -23,6 +23,7 @@ from typing import Any
 import yaml
 
 from pco.data_config import DataConfig, SensorConfig
+from pco.encodings.common import DEPTH_DTYPES
 from pco.study_config import CurveConfig, PriorConfig, RobustnessConfig
 
 PROFILES_DIR = Path(__file__).parent / "profiles"
@@ -244,7 +245,7 @@ def _validate(cfg: Config) -> None:
         (e.fov_up > e.fov_down, "encoding.fov_up must be above encoding.fov_down"),
         (e.max_range > 0, "encoding.max_range must be positive"),
         (e.normalization in ("inverse", "linear"), "encoding.normalization: inverse|linear"),
-        (e.depth_dtype in ("uint8", "float16"), "encoding.depth_dtype: uint8|float16"),
+        (e.depth_dtype in DEPTH_DTYPES, f"encoding.depth_dtype: {'|'.join(DEPTH_DTYPES)}"),
         (e.pointnet_sampling in ("random", "fps"), "encoding.pointnet_sampling: random|fps"),
         (len(e.grid_size) == 3, "encoding.grid_size needs 3 numbers"),
         (len(e.grid_extent) == 6, "encoding.grid_extent needs 6 numbers"),
