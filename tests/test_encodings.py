@@ -7,10 +7,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from pco.config import EncodingConfig
+from pco.config import EncodingConfig, load_config
 from pco.encodings import (ENCODINGS, EncodingError, encode, front_view, output_spec,
                            panoramic, pointgrid, pointnet_input, range_image, top_view,
                            unproject)
+from pco.encodings.common import quantize_depth, scatter_nearest
 
 SMALL = dict(height=4, width=8, fov_up=10.0, fov_down=-10.0, max_range=100.0)  # 5 x 45 deg pixels
 
@@ -97,6 +98,24 @@ def test_float16_depth_keeps_the_value_unrounded_and_the_nearest_still_wins():
     np.testing.assert_allclose(np.linalg.norm(back, axis=1), r[1:3], atol=0.03)
     with pytest.raises(EncodingError, match="depth_dtype"):
         panoramic(pts, **SMALL, depth_dtype="float32")
+    with pytest.raises(EncodingError) as error:
+        quantize_depth(r, 100.0, "inverse", "float32")
+    assert str(error.value) == "depth_dtype: expected one of uint8, float16, got 'float32'"
+    with pytest.raises(EncodingError) as error:
+        quantize_depth(r, 100.0, "log")
+    assert str(error.value) == "normalization: expected 'inverse' or 'linear', got 'log'"
+
+
+@pytest.mark.parametrize("dtype", [np.uint8, np.float16])
+def test_linear_nearest_wins_and_a_zero_never_does(dtype):
+    # pixel 0: only an out-of-view point (0); 1: 30 and 20; 2: a 0 beside 40; 3: nothing
+    flat = np.array([0, 1, 1, 2, 2])
+    value = np.array([0, 30, 20, 0, 40], dtype=dtype)
+    img = scatter_nearest(flat, value, 4, "linear")
+    assert img.dtype == dtype
+    np.testing.assert_array_equal(img, np.array([0, 20, 40, 0], dtype=dtype))
+    np.testing.assert_array_equal(scatter_nearest(flat, value, 4, "inverse"),
+                                  np.array([0, 30, 40, 0], dtype=dtype))
 
 
 def test_unproject_recovers_points_within_a_pixel():
@@ -224,5 +243,9 @@ def test_encode_dispatches_and_output_spec_matches(tiny_cfg):
         out = encode(name, pts, tiny_cfg, seed=1)
         shape, dtype = output_spec(name, tiny_cfg)
         assert out.shape == shape and out.dtype == dtype, name
+        assert output_spec(name, tiny_cfg.encoding) == (shape, dtype)  # the encoding section
+    half = load_config("tiny", {"encoding.depth_dtype": "float16"})
+    assert output_spec("panoramic", half) == ((half.encoding.height, half.encoding.width),
+                                              np.dtype(np.float16))
     with pytest.raises(EncodingError, match="unknown"):
         encode("voxnet", pts, tiny_cfg)

@@ -512,3 +512,16 @@ def test_the_recipe_lines_name_each_augmentation_that_is_on():
     on = recipes_markdown(load_config("tiny", {"train.yaw_aug": 30.0, "train.scale_aug": 0.2}))
     deeppco = next(line for line in on.splitlines() if line.startswith("- `deeppco`"))
     assert "yaw up to 30 deg" in deeppco and "world scaled by up to exp(+-0.2)" in deeppco
+    # the whole line: epochs, batch, rate and schedule, frame skips, each augmentation, recipe
+    cfg = load_config("tiny", {"train.yaw_aug": 30.0, "train.scale_aug": 0.2,
+                               "train.lr_schedule": "cosine", "train.skips": [1, 2],
+                               "recipes": {"deeppco": {"batch_size": 4}}})
+    lines = recipes_markdown(cfg).splitlines()
+    assert lines[-2] == ("- `deeppco`: 2 epochs, batch 4, lr 0.0001 to zero on a cosine, pairs "
+                         "(i, i + k) for k in [1, 2], augmentation: reverse, mirror, yaw up to 30 "
+                         "deg, world scaled by up to exp(+-0.2); its own recipe: {'batch_size': 4}")
+    assert lines[0] == ("- `two_stream`: 2 epochs, batch 8, lr 0.0001 to zero on a cosine, pairs "
+                        "(i, i + k) for k in [1, 2], augmentation: reverse, mirror, yaw up to 30 "
+                        "deg, world scaled by up to exp(+-0.2)")
+    step = recipes_markdown(load_config("tiny", {"train.lr_step": 3})).splitlines()[0]
+    assert step.endswith("lr 0.0001 halved every 3, augmentation: reverse, mirror"), step

@@ -6,6 +6,7 @@ from __future__ import annotations
 from functools import partial
 
 import pandas as pd
+import pytest
 import helpers
 from helpers import robustness_row
 
@@ -37,6 +38,17 @@ def test_the_floor_is_judged_on_deeppcos_mean_over_seeds_where_the_table_has_it(
     table.loc["DeepPCO, mean of 3 seeds", "04: t_rel (m)"] = 0.19  # the mean decides, not the seed
     assert "9 % above" in verdicts.versus_floor(table, "04")
     assert "so it is worse" in verdicts.versus_floor(table, "04")
+    # a tie is not a lead: ResNet18 at DeepPCO's 0.20, PointGrid on the floor itself
+    table.loc["DeepPCO", "04: t_rel (m)"] = 0.20
+    table.loc["PointGrid", "04: t_rel (m)"] = 0.174
+    line = verdicts.versus_floor(table, "04")
+    assert "its first seed (0.200 m) is the 2nd of the 6" in line  # PointGrid only
+    assert "0 of the 6 get below that floor" in line
+    with pytest.raises(verdicts.VerdictError) as error:
+        verdicts.versus_floor(table.drop(index="DeepPCO"), "04")
+    assert str(error.value) == ("Table I has no DeepPCO row; rows ['Two-stream', 'ResNet18', "
+                                "'DeepVO', 'PointNet', 'PointGrid', 'Mean motion (training mean)', "
+                                "'DeepPCO, mean of 3 seeds']")
 
 
 def test_the_held_out_verdict_ranks_deeppcos_mean_on_the_held_out_drives():
