@@ -20,3 +20,15 @@ def prior_rows(counts: dict, method: str, t_err: float = 1.0) -> list[dict]:
     registration failures of ``method``."""
     return [{"drive": f"10, every {k}", "skip": k, "method": method, "failures": n,
              "t_err_pct": t_err} for k, n in counts.items()]
+
+
+class ExerciseCase:
+    """The three cases every exercise's check is tested on (tests/test_exercises.py), on
+    hand-made inputs: ``inputs()`` the keywords the notebook passes ``check``; ``right(inputs)``
+    the worked solution's answer on them; ``wrong``: two wrong answers (functions of the inputs),
+    the plausible mistake first; ``prediction(inputs)``, for a "predict first" question, the
+    prediction the answer bears out."""
+
+    def __init__(self, inputs, right, wrong, prediction=None):
+        assert len(wrong) == 2, "two wrong answers per check, the plausible one first"
+        self.inputs, self.right, self.wrong, self.prediction = inputs, right, tuple(wrong), prediction

@@ -190,8 +190,8 @@ def test_the_code_map_follows_the_layers_and_names_every_module():
 LAYERS = (
     # python -m pco
     ("__main__",),
-    # the front doors: the commands and the notebooks' setup cell
-    ("cli", "notebook"),
+    # the front doors: the commands, the notebooks' setup cell and their exercises' checks
+    ("cli", "notebook", "exercises"),
     # the reproduction, its plan and its report
     ("report",),
     # beyond the paper (07-09), choices on held-out drives, the verdicts in words

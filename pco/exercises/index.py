@@ -1,0 +1,6 @@
+"""The exercises of notebook 00-index: each judge computes what is right from the inputs the
+notebook passes it (see ``pco.exercises``)."""
+
+from __future__ import annotations
+
+from pco.exercises import exercise

@@ -1,0 +1,7 @@
+"""Hand-made inputs for the checks of notebook 02's exercises (tests/test_exercises.py)."""
+
+from __future__ import annotations
+
+from helpers import ExerciseCase  # noqa: F401
+
+CASES: dict = {}
