@@ -403,3 +403,41 @@ def test_built_site_renders_a_docs_page_with_its_tables_and_links(browser, site)
     assert page.goto(f"{base}/docs/{href}", wait_until="load").status == 200
     assert not blocked, f"the docs page asked for outside resources: {sorted(set(blocked))}"
     context.close()
+
+
+# the site's navigation: each part's caption and the pages it lists, in order
+NAVIGATION = """() => [...document.querySelectorAll('nav.bd-links p.caption')].map(p => ({
+  caption: p.innerText.trim(),
+  pages: [...p.nextElementSibling.querySelectorAll(':scope > li > a')].map(a =>
+    a.getAttribute('href')),
+}))"""
+
+
+def test_built_site_opens_with_the_notation_and_closes_with_the_recap(browser, site):
+    """The course's first chapter is the notation page, its tables and its numbered Eqs. (5)
+    and (6) rendered; its last is the recap, as the navigation lists them."""
+    base, _ = site
+    context = browser.new_context()
+    blocked = local_only(context, base)
+    page = context.new_page()
+    page.set_default_timeout(60_000)
+    assert page.goto(f"{base}/docs/notation.html", wait_until="load").status == 200
+    s = page.evaluate(PAGE_STATE)
+    assert s["h1"].startswith("Notation") and s["typeset"] == "done" and not s["errors"], s
+    source = (ROOT / "docs" / "notation.md").read_text()
+    tables = page.evaluate(TABLES)
+    assert len(tables) == source.count("\n|---") and all(t["rows"] for t in tables)
+    labels = page.locator("main .math.notranslate").all_inner_texts()
+    assert any("(5)" in t for t in labels) and any("(6)" in t for t in labels), labels
+    # the navigation, as any page outside the course shows it: notation first, recap last
+    page.goto(f"{base}/REPORT.html", wait_until="load")
+    parts = page.evaluate(NAVIGATION)
+    course = next(p["pages"] for p in parts if p["caption"] == "The course")
+    assert course[0] == "docs/notation.html" and course[-1] == "docs/recap.html", course
+    page.locator("nav.bd-links a[href='docs/recap.html']").first.click()
+    page.wait_for_url(f"{base}/docs/recap.html")
+    assert page.inner_text("main h1").startswith("Recap")
+    text = page.inner_text("main")
+    assert "<!--" not in text and "number table" not in text  # the quote marks unseen
+    assert not blocked, f"the pages asked for outside resources: {sorted(set(blocked))}"
+    context.close()

@@ -1,10 +1,12 @@
 # The order of the site: the course, the report of the run it shows, the detail pages of docs/.
 # build.py copies the notebooks and the report beside this file, and docs/*.md under docs/.
+# The course opens with its notation and closes with its recap, two pages of docs/.
 format: jb-book
 root: intro
 parts:
   - caption: The course
     chapters:
+      - file: docs/notation
       - file: 01-data-conversion
       - file: 02-encodings
       - file: 03-models
@@ -14,6 +16,7 @@ parts:
       - file: 07-learned-prior
       - file: 08-robustness
       - file: 09-learning-curve
+      - file: docs/recap
   - caption: The reproduction
     chapters:
       - file: REPORT

@@ -3,7 +3,9 @@
 The pages are the executed notebooks and the report of a published reproduction
 (``docs/results/quick/``: ``notebooks/*.ipynb`` with their outputs, ``REPORT.md``, its
 ``figures/`` and ``tables/``) and the detail pages ``docs/*.md``, laid out by
-``docs/book/_toc.yml``. Nothing is executed and nothing is downloaded: MathJax comes from the
+``docs/book/_toc.yml``. A link of a page or of a notebook (written from ``notebooks/``, as
+``[notation](../docs/notation.md)``) points at the site's copy of its target. Nothing is
+executed and nothing is downloaded: MathJax comes from the
 ``jupyter-server-mathjax`` package. Sphinx's warnings are errors, so a link the site cannot
 resolve stops the build.
 
@@ -69,23 +71,24 @@ def is_relative(target: str) -> bool:
     return not (re.match(r"[a-z][a-z0-9+.-]*:", target) or target.startswith("#"))
 
 
-def site_page(page: Path, name: str, site: dict[Path, str]) -> tuple[str, dict[str, Path]]:
-    """A docs page as the site shows it, and the repository's images it needs beside it.
+def site_text(text: str, base: Path, name: str, site: dict[Path, str],
+              where: str = "") -> tuple[str, dict[str, Path]]:
+    """A Markdown text whose relative links start at the repository folder ``base``, as the
+    site's page ``name`` shows it, and the repository's images it needs beside it.
 
     ``site`` maps a repository file to its name in the site. A link to one of them (the report,
     a notebook, a figure, another page) points at the site's copy; an image anywhere else in
     the repository is copied into the site at its repository path; a link to any other file
     shows that path, since the site holds no source."""
-    text = page.read_text()
     images: dict[str, Path] = {}
 
     def one(m: re.Match) -> str:
         if not is_relative(m["target"]):
             return m[0]
         path, _, anchor = m["target"].partition("#")
-        src = (page.parent / path).resolve()
+        src = (base / path).resolve()
         if not src.is_relative_to(ROOT):
-            raise BookError(f"{page}: the link {m['target']} leads out of the repository")
+            raise BookError(f"{where or name}: the link {m['target']} leads out of the repository")
         rel = src.relative_to(ROOT).as_posix()
         if src in site:
             new = site[src]
@@ -94,14 +97,48 @@ def site_page(page: Path, name: str, site: dict[Path, str]) -> tuple[str, dict[s
             images[new] = src
         else:
             return m["text"] if rel in m["text"] else f"{m['text']} (`{rel}`)"
-        href = posixpath.relpath(new, posixpath.dirname(name)) + (f"#{anchor}" if anchor else "")
-        return f"{m['image']}[{m['text']}]({href})"
+        href = posixpath.relpath(new, posixpath.dirname(name) or ".")
+        return f"{m['image']}[{m['text']}]({href}{f'#{anchor}' if anchor else ''})"
 
     out, end = [], 0
     for m in links(text):
         out += [text[end:m.start()], one(m)]
         end = m.end()
     return "".join(out) + text[end:], images
+
+
+def site_page(page: Path, name: str, site: dict[Path, str]) -> tuple[str, dict[str, Path]]:
+    """A docs page as the site shows it, and the images it needs beside it (``site_text``)."""
+    return site_text(page.read_text(), page.parent, name, site, where=str(page))
+
+
+def site_notebook(nb_file: Path, name: str, site: dict[Path, str],
+                  base: Path = ROOT / "notebooks") -> tuple[str | None, dict[str, Path]]:
+    """An executed notebook as the site shows it: the links of its Markdown cells and of its
+    Markdown outputs rewritten as ``site_text`` does, read from ``base`` (the folder of the
+    course's notebooks, where a link such as ``../docs/notation.md`` was written), since the
+    published copy lies elsewhere. None for the text when no link changed (the copy is the
+    file itself), and the images it needs."""
+    nb = nbformat.read(nb_file, as_version=4)
+    images: dict[str, Path] = {}
+    changed = False
+
+    def rewrite(text: str) -> str:
+        nonlocal changed
+        new, found = site_text(text, base, name, site, where=str(nb_file))
+        images.update(found)
+        changed |= new != text
+        return new
+
+    for cell in nb.cells:
+        if cell.cell_type == "markdown":
+            cell.source = rewrite(cell.source)
+        for out in cell.get("outputs", []):
+            data = out.get("data", {})
+            if isinstance(data.get("text/markdown"), str):
+                data["text/markdown"] = rewrite(data["text/markdown"])
+    text = nbformat.writes(nb)
+    return (text if text.endswith("\n") else text + "\n") if changed else None, images
 
 
 def sources(results: Path) -> dict[str, Path | str]:
@@ -116,12 +153,19 @@ def sources(results: Path) -> dict[str, Path | str]:
     for folder in ("figures", "tables"):
         for f in sorted(p for p in (results / folder).rglob("*") if p.is_file()):
             files[f"{folder}/{f.relative_to(results / folder).as_posix()}"] = f
-    for nb in sorted((results / "notebooks").glob("*.ipynb")):
-        files[nb.name] = nb
+    notebooks = {nb.name: nb for nb in sorted((results / "notebooks").glob("*.ipynb"))}
+    files.update(notebooks)
     pages = {f"docs/{p.name}": p for p in sorted(DOCS.glob("*.md"))}
     site = {src.resolve(): name for name, src in {**files, **pages}.items()}
+    # a link to a course notebook (notebooks/NN-*.ipynb) opens its executed copy
+    site.update({(ROOT / "notebooks" / name).resolve(): name for name in notebooks})
     for name, page in pages.items():
         files[name], images = site_page(page, name, site)
+        files.update(images)
+    for name, nb in notebooks.items():
+        text, images = site_notebook(nb, name, site)
+        if text is not None:
+            files[name] = text
         files.update(images)
     toc = toc_files(BOOK / "_toc.yml")
     missing = [name for name in pages if name.removesuffix(".md") not in toc]
@@ -134,12 +178,11 @@ def sources(results: Path) -> dict[str, Path | str]:
             raise BookError(f"{BOOK / '_toc.yml'} lists '{name}', which is neither in {BOOK} nor "
                             f"in {results} (`make reproduce PUBLISH=docs/results/quick` publishes "
                             "a run's notebooks and report)")
-        src = files[found[0]]
-        if isinstance(src, Path) and src.suffix == ".ipynb":
-            nb = nbformat.read(src, as_version=4)
+        if found[0].endswith(".ipynb"):
+            nb = nbformat.read(notebooks[found[0]], as_version=4)
             if not any(c.get("outputs") for c in nb.cells if c.cell_type == "code"):
-                raise BookError(f"{src} has no outputs: the site shows executed notebooks "
-                                "(`make reproduce PUBLISH=...` writes them)")
+                raise BookError(f"{notebooks[found[0]]} has no outputs: the site shows executed "
+                                "notebooks (`make reproduce PUBLISH=...` writes them)")
     return files
 
 
@@ -179,10 +222,16 @@ def mathjax(dest: Path) -> None:
 
 def build(results: Path, out: Path) -> Path:
     src = out / "src"
+    # every page's navigation comes from the toc and the config: when either changed, Sphinx
+    # would keep the old one on the pages it does not rebuild
+    full = any(not (src / n).exists() or not filecmp.cmp(BOOK / n, src / n, shallow=False)
+               for n in ("_config.yml", "_toc.yml"))
     copied = sync(sources(results), src)
-    print(f"book: {copied} changed source files from {results} and {BOOK}", flush=True)
+    print(f"book: {copied} changed source files from {results} and {BOOK}"
+          f"{'; the toc or the config changed: every page rebuilt' if full else ''}", flush=True)
     cmd = [str(Path(sys.executable).with_name("jupyter-book")), "build", str(src),
-           "--path-output", str(out), "--builder", "html", "-W", "--keep-going"]
+           "--path-output", str(out), "--builder", "html", "-W", "--keep-going",
+           *(["--all"] if full else [])]
     subprocess.run(cmd, check=True)
     html = out / "_build" / "html"
     if not (html / "index.html").exists():
