@@ -139,3 +139,84 @@ def test_publish_rewrites_the_block_and_every_marked_number(tmp_path):
     # the docs pages beside the README too; a page without marks is left as it was
     assert page.read_text().endswith(f"| DeepPCO | {mark.format(want)} |\n")
     assert (plain.stat().st_ino, plain.stat().st_mtime_ns) == stamp
+
+
+NOTEBOOK_05 = ROOT / "notebooks" / "05-evaluation.ipynb"
+
+
+def standing_as_notebook_05_builds_it(folder: Path) -> list[str]:
+    """``verdicts.standing`` on a report's committed tables in the shapes notebook 05 hands it:
+    the tables indexed as ``pco.report.tables`` builds them (the drives as two-digit strings),
+    the unseen-style and speed-bias tables then reset, its validation drives from the config."""
+    import pandas as pd
+    import yaml
+
+    def read(name):
+        first = pd.read_csv(folder / "tables" / f"{name}.csv", nrows=0).columns[0]
+        return pd.read_csv(folder / "tables" / f"{name}.csv", dtype={first: str}, index_col=0)
+
+    cfg = yaml.safe_load((folder / "config.yaml").read_text())
+    unseen = read("table_i_unseen_styles")
+    return verdicts.standing(read("table_i"), cfg["data"]["test"], read("table_i_validation"),
+                             list(read("held_out_drives").columns), cfg["data"]["val"],
+                             unseen.reset_index(), read("speed_bias").reset_index())
+
+
+def notebook_05_code() -> str:
+    return "\n".join("".join(c["source"]) for c in json.loads(NOTEBOOK_05.read_text())["cells"]
+                     if c["cell_type"] == "code")
+
+
+def test_notebook_05s_verdicts_are_the_reports_first_lines():
+    # the same function on the same rows gives the report's sentences, word for word
+    lines = standing_as_notebook_05_builds_it(QUICK)
+    assert len(lines) == 3, lines  # the test drives, the held-out drives, the unseen styles
+    assert lines == verdicts.summary(QUICK)[:3]
+    top = (QUICK / "REPORT.md").read_text().split("\n## ")[0]
+    for line in lines:
+        assert f"- {line}" in top, f"REPORT.md's top lacks: {line}"
+
+
+def test_notebook_05_builds_its_verdicts_with_the_reports_functions_and_rows():
+    code = notebook_05_code()
+    # the rows: the report's Table I (each network's run, DeepPCO's seeds' mean, the floor) ...
+    for piece in ('NAMES = {**paper.DISPLAY, "mean motion": paper.DISPLAY["mean_motion"]}',
+                  'SEEDS_LABEL = f"DeepPCO, mean of {len(deeppco_seeds)} seeds"',
+                  "mean_results({\"deeppco\": deeppco_seeds}, TEST, every)",
+                  # ... and its tables of the held-out drives, built by the report's functions
+                  "validation_table(validation, SEEDS_LABEL)",
+                  "held_out_drives_table(validation, SEEDS_LABEL)",
+                  "unseen_styles_table(cfg, validation)",
+                  'speed_bias_table(cfg, validation or {"mean_motion": [{}]}, deeppco_seeds)',
+                  # the verdicts: the report's function
+                  "verdicts.standing(table, TEST, table_val,"):
+        assert piece in code, f"notebook 05 no longer has: {piece}"
+    import pandas as pd
+
+    rows = pd.read_csv(TABLES / "table_i.csv")["model"].tolist()
+    assert "DeepPCO, mean of 3 seeds" in rows and "Mean motion (training mean)" in rows
+
+
+def test_the_executed_quick_notebook_05_says_the_reports_first_lines():
+    executed = json.loads((QUICK / "notebooks" / NOTEBOOK_05.name).read_text())
+    verdict = [c for c in executed["cells"] if c["cell_type"] == "code"
+               and "verdicts.standing(" in "".join(c["source"])]
+    if not verdict:
+        pytest.skip("the executed quick notebook 05 predates its verdict cell: a reproduction "
+                    "rewrites it")
+    shown = "".join("".join(o.get("data", {}).get("text/markdown", ""))
+                    for o in verdict[0].get("outputs", []))
+    for line in standing_as_notebook_05_builds_it(QUICK):
+        assert f"- {line}" in shown, f"executed notebook 05 lacks the report's line: {line}"
+
+
+def test_the_reports_table_ii_names_the_drives_each_epoch_is_chosen_on():
+    from pco.config.profile import load_config
+    from pco.report import document
+
+    quick = load_config("quick")
+    text = " ".join(document.table_ii_text(quick))
+    assert f"validation loss (held-out drives {' and '.join(quick.data.val)})" in text, text
+    assert document.validation_name(quick) not in text  # the nine scored drives pick nothing
+    tails = load_config("tiny", {"data.held_out": [], "data.val": [], "data.unseen": []})
+    assert "validation loss (validation tails)" in " ".join(document.table_ii_text(tails))

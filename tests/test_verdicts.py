@@ -207,3 +207,26 @@ def test_the_two_guesses_are_judged_against_constant_velocity_in_words():
            if r["method"] == "kiss-icp two guesses"]
     with_two = verdicts.prior(rows + two, "10")
     assert len(with_two) == 5 and with_two[2].startswith("KISS-ICP from two guesses")
+
+
+def test_standing_gives_the_held_out_and_unseen_lines_only_where_their_rows_are():
+    # notebook 05 and the report's summary take their first lines from here, from one table set
+    table = pd.concat([table_i(0.205), pd.DataFrame({"04: t_rel (m)": {
+        "DeepPCO, mean of 3 seeds": 0.16}})])
+    validation = pd.DataFrame({"val: t_rel (m)": [0.20, 0.11, 0.12, 0.18],
+                               "held out: t_rel (m)": [0.25, 0.16, 0.10, 0.20],
+                               "unseen styles: t_rel (m)": [0.30, 0.25, 0.24, 0.28]},
+                              index=["Mean motion (training mean)", "DeepPCO",
+                                     "DeepPCO, mean of 3 seeds", "Two-stream"])
+    unseen = pd.DataFrame({"unseen-style drive": ["30"]})
+    bias = _bias_rows([("30", "held out, unseen style", -12.0, 4.0)])
+    alone = verdicts.standing(table, ["04"])
+    assert alone == [verdicts.versus_floor(table, "04")]
+    # a profile that scores nothing whole beyond the tails gets the test drives' line alone
+    assert verdicts.standing(table, ["04"], validation, [], ["08"]) == alone
+    held = verdicts.standing(table, ["04"], validation, ["08", "11"], ["08"])
+    assert held[1] == verdicts.held_out(validation, ["08", "11"], ["08"])
+    assert held[1].startswith("On 2 drives held out from every training (08, 11)")
+    every = verdicts.standing(table, ["04"], validation, ["08", "11"], ["08"], unseen, bias)
+    assert every[:2] == held and every[2] == verdicts.unseen_styles(validation, unseen, bias)
+    assert "20 % below the mean-motion predictor's 0.300 m" in every[2]

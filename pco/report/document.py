@@ -92,13 +92,19 @@ def claims_part(table) -> list[str]:
             table.to_markdown(floatfmt=".4f"), ""]
 
 
+def epoch_choice(cfg) -> str:
+    """What each run's best epoch is chosen on, in a few words ('' for nothing: the last):
+    ``data.val``'s drives, else the validation tails; never ``data.held_out``'s."""
+    if cfg.data.val:
+        return f"held-out drives {' and '.join(cfg.data.val)}"
+    return "validation tails" if cfg.train.val_fraction > 0 else ""
+
+
 def validation_name(cfg) -> str:
     """What the trainings hold out to choose on, in a few words ('' for nothing)."""
     if cfg.held_out:
         return f"{len(held_out.drives(cfg))} held-out drives"
-    if cfg.data.val:
-        return f"held-out drives {' and '.join(cfg.data.val)}"
-    return "validation tails" if cfg.train.val_fraction > 0 else ""
+    return epoch_choice(cfg)
 
 
 def validation_text(cfg) -> str:
@@ -143,7 +149,7 @@ def table_ii_text(cfg) -> list[str]:
             "the sub-networks share no weight and the loss is a sum over them, so each takes the "
             "steps it would take alone. What couples them: both keep DeepPCO's best epoch, "
             "chosen on the combined prediction's validation loss"
-            + f" ({validation_name(cfg) or 'none here: the last epoch'})"
+            + f" ({epoch_choice(cfg) or 'none here: the last epoch'})"
             + ", and on a GPU in float16 one gradient scaler serves both.", ""]
 
 

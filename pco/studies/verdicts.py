@@ -5,7 +5,8 @@ report, or the same rows in a notebook), so a run that changes a verdict changes
 and no prose goes stale. ``summary`` gives the report's and the README's lines; the topic
 functions give the notebooks' "What this shows":
 
-* ``versus_floor``: DeepPCO against the mean-motion predictor and the other networks (Table I);
+* ``versus_floor``: DeepPCO against the mean-motion predictor and the other networks (Table I),
+  and with ``held_out`` and ``unseen_styles`` on the held-out drives: ``standing`` (05 too);
 * ``eq5``: which sub-network Eq. 5 takes the translation and the orientation from (Table II);
 * ``prior``: whether DeepPCO's guess makes KISS-ICP fail earlier or later, and what checking
   it against the map buys and costs (``two_guesses``, notebook 07);
@@ -144,6 +145,14 @@ def unseen_styles(validation, unseen, bias) -> str:
     if (b["drive"] == "held out, training style").any():
         line += f", by {spread('held out, training style')} on the training styles'"
     return line + "."
+
+
+def standing(table_i, test, validation=None, drives=(), val=(), unseen=None, bias=None):
+    """The report's first lines (``summary``) and notebook 05's, from the same rows: the test
+    drives (``versus_floor``), the held-out ones if ``drives`` (``held_out``), ``unseen_styles``."""
+    lines = [" ".join(versus_floor(table_i, s) for s in test)]
+    lines += [held_out(validation, list(drives), list(val))] if drives else []
+    return lines + ([unseen_styles(validation, unseen, bias)] if unseen is not None else [])
 
 
 #: a forward-speed bias within this many % of the true step counts as none
@@ -369,14 +378,14 @@ def summary(folder: Path) -> list[str]:
     cfg = yaml.safe_load((folder / "config.yaml").read_text())
     test = [str(s).zfill(2) for s in cfg["data"]["test"]]
     table_i = read("table_i").set_index("model")
-    lines = [" ".join(versus_floor(table_i, s) for s in test)]
-    if (tables / "held_out_drives.csv").is_file():
-        drives = [str(s).zfill(2) for s in read("held_out_drives").columns[1:]]
-        val = [str(s).zfill(2) for s in cfg["data"]["val"]]
-        lines.append(held_out(read("table_i_validation").set_index("model"), drives, val))
-    if (tables / "table_i_unseen_styles.csv").is_file():
-        lines.append(unseen_styles(read("table_i_validation").set_index("model"),
-                                   read("table_i_unseen_styles"), read("speed_bias")))
+    held, unseen = ((tables / f"{n}.csv").is_file()
+                    for n in ("held_out_drives", "table_i_unseen_styles"))
+    lines = standing(table_i, test, read("table_i_validation").set_index("model")
+                     if held or unseen else None,
+                     [str(s).zfill(2) for s in read("held_out_drives").columns[1:]] if held else (),
+                     [str(s).zfill(2) for s in cfg["data"].get("val") or []],
+                     read("table_i_unseen_styles") if unseen else None,
+                     read("speed_bias") if unseen else None)
     if (tables / "drives.csv").is_file() and (tables / "test_drive_halves.csv").is_file():
         lines.append("Why: " + " ".join(test_drive(read("drives"), read("test_drive_halves"), s)
                                         for s in test))
@@ -418,9 +427,8 @@ def _records(rows) -> list[dict]:
     if hasattr(rows, "to_dict"):
         records = rows.to_dict("records")
         for r in records:  # CSV reads '04' as 4
-            for key in ("sequence",):
-                if key in r and not isinstance(r[key], str):
-                    r[key] = str(int(r[key])).zfill(2)
+            if "sequence" in r and not isinstance(r["sequence"], str):
+                r["sequence"] = str(int(r["sequence"])).zfill(2)
         return records
     return list(rows)
 
@@ -435,7 +443,6 @@ def bullet_block(lines: list[str]) -> str:
     return "\n".join(f"- {line}" for line in lines)
 
 
-__all__ = ["change", "versus_floor", "unseen_styles", "test_drive", "eq5", "prior", "two_guesses",
-           "robustness", "robustness_short",
-           "summary",
-           "bullet_block", "VerdictError"]
+__all__ = ["change", "versus_floor", "held_out", "unseen_styles", "standing", "test_drive", "eq5",
+           "prior", "two_guesses", "robustness", "robustness_short", "summary", "bullet_block",
+           "VerdictError"]
