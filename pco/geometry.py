@@ -9,7 +9,7 @@ of scan i+1 seen from scan i. ``integrate`` chains relative poses back into a
 trajectory and is the exact inverse of ``relative_poses``.
 
 The network's target (Section IV-B, Eq. (5)) is ``v = [p, q]``: the translation
-``p = [tx, ty, tz]`` and the orientation ``q`` as Euler angles. The convention,
+``p = [p_x, p_y, p_z]`` and the orientation ``q`` as Euler angles. The convention,
 fixed here once for the whole suite:
 
     q = Rotation.from_matrix(R).as_euler("xyz")   # radians

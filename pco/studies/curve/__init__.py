@@ -1,7 +1,7 @@
 """How much data DeepPCO needs: a learning curve scored on whole held-out drives.
 
 The paper trains on ~21,700 pairs (KITTI 00-08 and 09 less the test drives); a laptop
-profile trains on ~1,600. The curve trains DeepPCO at the profile's sizes and recipe on
+profile trains on well under a tenth of that. The curve trains DeepPCO at the profile's sizes and recipe on
 ``curve.pairs`` distinct training pairs (2-3 seeds each) and scores every run on whole
 training drives held out from all of them (``curve.held_out``, never the test drives):
 

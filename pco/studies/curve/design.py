@@ -95,7 +95,7 @@ def split_for(cfg: Config, n: int, lengths: dict[str, int]) -> Split:
 
 def schedule(cfg: Config, n: int) -> tuple[int, int, int]:
     """(epochs, steps per epoch, lr_step) of point ``n``: ``curve.steps`` steps in all, the
-    learning rate halved at the profile's fraction of its epochs (quick: 5 of 8)."""
+    learning rate halved at the profile's fraction of its epochs (``lr_step`` of ``epochs``)."""
     t = for_model(cfg, MODEL).train
     samples = n * (2 if t.reverse_aug else 1) * (2 if t.mirror_aug else 1)
     per_epoch = math.ceil(samples / t.batch_size)
