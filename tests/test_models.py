@@ -417,3 +417,19 @@ def test_the_flownets_strided_design_is_flownets_layers_of_stride_two_and_costs_
     assert M.n_parameters(cut) < M.n_parameters(full)
     assert load_config("tiny", {"model.translation": "flownets_strided"}).model.translation == \
         "flownets_strided"
+
+
+def test_translation_layers_are_the_convs_the_sub_network_builds():
+    from pco.models.deeppco import TRANSLATION_DESIGNS
+
+    for design in TRANSLATION_DESIGNS:
+        for width in (1.0, 0.25):
+            net = M.build("translation_subnet", (2, 16, 256), width=width, translation=design)
+            built = [(name, layer[0].in_channels, layer[0].out_channels,
+                      layer[0].kernel_size[0], layer[0].stride[0])
+                     for name, layer in net.convs.named_children()]
+            assert M.translation_layers(design, width) == built, (design, width)
+    assert M.translation_layers("strided")[0] == ("conv1", 2, 32, 5, 2)
+    assert M.translation_layers("flownets_strided", 0.25)[0] == ("conv1", 2, 16, 7, 2)
+    with pytest.raises(M.ModelError, match="translation 'vgg'"):
+        M.translation_layers("vgg")

@@ -17,7 +17,7 @@ from collections.abc import Callable, Sequence
 from torch import nn
 
 from pco.models.base import ModelError, PoseModel, n_parameters
-from pco.models.deeppco import DeepPCO, FlowNetSubNet, TranslationSubNet
+from pco.models.deeppco import DeepPCO, FlowNetSubNet, TranslationSubNet, translation_layers
 from pco.models.deepvo import DeepVO
 from pco.models.flownet import (FROM_SCRATCH, FlowNetSEncoder, FlowNetWeightsError, LoadReport,
                                 file_sha256, load_flownet_weights, weights_line)
@@ -117,5 +117,5 @@ __all__ = [
     "LoadReport", "ModelError", "PointGrid", "PointNet", "PoseModel", "ResNet18",
     "TranslationSubNet", "TwoStream", "build", "flownet_start", "holds_flownet", "input_shape",
     "load_flownet_weights", "weights_line",
-    "n_parameters", "names", "pose_loss", "pose_loss_terms",
+    "n_parameters", "names", "pose_loss", "pose_loss_terms", "translation_layers",
 ]

@@ -74,6 +74,17 @@ TRANSLATION_DESIGNS["flownets_strided"] = tuple(
     spec for spec in TRANSLATION_DESIGNS["flownets"] if spec[4] == 2)
 
 
+def translation_layers(translation: str = "strided", width: float = 1.0) -> list[tuple]:
+    """The Translation Sub-Network's convs, (name, in, out, kernel, stride) each, for the layer
+    list ``translation`` (``model.translation``) at ``width`` (``model.width``): every channel
+    count scaled but the pair's 2 inputs, as ``TranslationSubNet`` builds them."""
+    if translation not in TRANSLATION_DESIGNS:
+        raise ModelError(f"translation '{translation}': expected one of "
+                         f"{', '.join(TRANSLATION_DESIGNS)}")
+    return [(name, c_in if i == 0 else scaled(c_in, width), scaled(c_out, width), k, s)
+            for i, (name, c_in, c_out, k, s) in enumerate(TRANSLATION_DESIGNS[translation])]
+
+
 def _check_pair_shape(input_shape) -> tuple[int, int, int]:
     shape = tuple(int(s) for s in input_shape)
     if len(shape) != 3 or shape[0] != 2 or min(shape) < 1:
@@ -87,11 +98,7 @@ class TranslationSubNet(PoseModel):
     def __init__(self, input_shape, head: str = "two_branch", dropout: float = 0.5,
                  width: float = 1.0, translation: str = "strided"):
         super().__init__(_check_pair_shape(input_shape))
-        if translation not in TRANSLATION_DESIGNS:
-            raise ModelError(f"translation '{translation}': expected one of "
-                             f"{', '.join(TRANSLATION_DESIGNS)}")
-        layers = [(name, c_in if i == 0 else scaled(c_in, width), scaled(c_out, width), k, s)
-                  for i, (name, c_in, c_out, k, s) in enumerate(TRANSLATION_DESIGNS[translation])]
+        layers = translation_layers(translation, width)
         self.convs = nn.Sequential(OrderedDict(
             (name, conv_leaky(*spec)) for name, *spec in layers))
         h, w = conv_output_size(self.convs, self.input_shape[1:])

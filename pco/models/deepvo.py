@@ -15,8 +15,8 @@ window length used at build time is only the default shape.
 Choices that are ours: dropout 0.5 between the LSTM layers and on its output
 (DeepVO uses dropout but gives no rate), and no pooling before the LSTM (as in
 DeepVO), which makes its input 4,096 wide at 16x256 and 29,696 at 64x1800
-(the LSTM then holds 131 M weights of the model's 155 M; DeepVO's own, on
-1280x384 KITTI images, is larger still).
+(the LSTM then holds most of the model's weights; DeepVO's own, on 1280x384
+KITTI images, is larger still).
 """
 
 from __future__ import annotations

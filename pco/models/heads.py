@@ -8,8 +8,8 @@ with dropout against over-fitting. The paper gives the layer widths only in
 its Fig. 2, so the choices here are ours:
 
 * shared FC 512: one layer wide enough for the 4,096 (16x256) to 29,696
-  (64x1800) flattened FlowNetS features, small enough (15 M weights at 64x1800)
-  to train at batch 8 on a laptop; no pooling before it, because the paper
+  (64x1800) flattened FlowNetS features, small enough (notebook 03 counts its
+  weights) to train at batch 8 on a laptop; no pooling before it, because the paper
   uses none (position in the panorama is what encodes heading);
 * each branch FC 128 then FC 3: the two branches are the point of the design
   (Table III), a narrow hidden layer keeps them cheap;

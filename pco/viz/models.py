@@ -41,11 +41,12 @@ def _layer_label(name, module, shape):
         return f"FC {module.out_features}", "linear"
     if isinstance(module, nn.LSTM):
         return f"LSTM x{module.num_layers}\n{module.hidden_size}", "linear"
-    k, s = module.kernel_size[0], module.stride[0]
+    # the kernel as its size ("5x5"), the stride after it: the letter k is Eq. (6)'s weight
+    size, s = "x".join(map(str, module.kernel_size)), module.stride[0]
     tag = next((p for p in reversed(short) if p.startswith("conv") or p.startswith("layer")),
                ".".join(short[-2:]))
     dims = "x".join(map(str, shape[1:]))
-    return f"{tag}\n{module.out_channels} k{k} s{s}\n{dims}", "conv"
+    return f"{tag}\n{module.out_channels} {size} s{s}\n{dims}", "conv"
 
 
 def plot_architecture(model, x, title: str | None = None, width_per_layer: float = 1.05):

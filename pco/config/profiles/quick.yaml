@@ -42,7 +42,7 @@ encoding:
   grid_size: [32, 32, 8]
   grid_points: 4
 model:
-  width: 0.25                       # every channel count / 4: FlowNetS 32.3 M -> 6.6 M weights
+  width: 0.25                       # every channel count / 4 (notebook 03 counts the weights)
   # the Translation Sub-Network on FlowNetS's six stride-2 layers: held-out 08/09 t_rel 0.110 /
   # 0.117 m (seeds 0 / 1), all ten 0.108 / 0.113 at 1.2x the step, the suite's six strided
   # convs 0.149 / 0.162, those at FlowNetS's widths 0.123 / 0.135 (docs/recipe.md, "DeepPCO's
