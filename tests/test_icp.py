@@ -292,6 +292,34 @@ def test_two_guesses_keep_the_registration_that_fits_the_map(standing_pair, fit)
     assert kept == 0 and np.linalg.norm(pose[:3, 3]) < 0.1
 
 
+def test_a_floor_skips_the_learned_registration_where_constant_velocity_already_fits(
+        standing_pair):
+    from pco.evaluation.guesses import TwoGuess, two_guess_kiss_icp
+    from pco.evaluation.icp import _config
+
+    def second(moving: float, floor):
+        odometry = two_guess_kiss_icp(_config(1.0, 50.0, 0.0, 1), TwoGuess(floor=floor))
+        odometry.register_frame(standing_pair[0], np.array([]))
+        odometry.last_delta = from_6dof(np.array([moving, 0, 0, 0, 0, 0]))
+        odometry.register_frame(standing_pair[1], np.array([]),
+                                from_6dof(np.array([0.3, 0.15, 0, 0, 0, 0])))
+        return odometry
+
+    # standing still, constant velocity right: its registration fits (nearly every point an
+    # inlier), so a floor below that fit skips the second ICP, and no floor runs it
+    still = second(0.0, None)
+    (own, kept), = still.fits
+    assert own > 0.9 and still.tried == 1 and not kept
+    skipped = second(0.0, own - 0.01)
+    assert skipped.tried == 0 and skipped.fits == [(own, False)]
+    np.testing.assert_allclose(skipped.last_pose, still.last_pose, atol=1e-9)
+    # after a 12 m guess constant velocity's registration fits badly: under the same floor the
+    # learned guess is tried and kept
+    stopped = second(12.0, own - 0.01)
+    assert stopped.fits[0][0] < own - 0.01 and stopped.tried == 1 and stopped.kept == 1
+    assert np.linalg.norm(stopped.last_pose[:3, 3]) < 0.1
+
+
 def test_map_fit_scores_inliers_and_the_robust_cost_by_hand():
     from scipy.spatial import cKDTree
 

@@ -94,7 +94,7 @@ class TrainConfig:
     dropout: float | None = None  # FC heads; None: each model's own rate (the paper gives none)
     reverse_aug: bool = False  # add each pair reversed with the inverted pose
     mirror_aug: bool = False  # add each pair mirrored left-right (pco.training.augment)
-    skips: list[int] = field(default_factory=lambda: [1])  # training pairs (i, i+k) (PairDataset)
+    skips: list[int] = field(default_factory=lambda: [1])  # training pairs (i, i + Δi) (PairDataset)
     skips_in_range: bool = False  # longer skips only up to the fastest first-skip step
     yaw_aug: float = 0.0  # deg: each pair turned about z by up to this (augment.YawRotated)
     scale_aug: float = 0.0  # each pair's world scaled by exp(+-this) at most (augment.ScaledWorld)
@@ -295,6 +295,9 @@ def _validate(cfg: Config) -> None:
         (cfg.prior.fit in FIT_CRITERIA, f"prior.fit: {'|'.join(FIT_CRITERIA)}"),
         (cfg.prior.trigger >= 0 and cfg.prior.margin >= 0,
          "prior.trigger and prior.margin must be >= 0"),
+        (cfg.prior.floor is None or isinstance(cfg.prior.floor, (int, float)),
+         "prior.floor: a number (constant velocity's fit below which DeepPCO's guess is tried) "
+         "or null"),
         (cfg.curve.steps >= 1 and cfg.curve.seeds and cfg.curve.held_out
          and cfg.curve.pairs and min(cfg.curve.pairs) >= 1,
          "curve.steps, curve.seeds, curve.held_out and curve.pairs must be given and positive"),

@@ -31,6 +31,10 @@ class PriorConfig:
     fit: str = "inliers"
     trigger: float = 0.0
     margin: float = 0.02
+    # DeepPCO's guess is registered only where constant velocity's fit is below floor: on 08
+    # and 09 no learned registration was kept where that fit was 0.94 or more
+    # (docs/results/quick-choices/two-guess-prior.md), so 0.95 changes no choice made there
+    floor: float | None = 0.95
 
 
 @dataclass

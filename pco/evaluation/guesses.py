@@ -55,11 +55,15 @@ class TwoGuess:
     registration moved more than ``trigger`` times the adaptive threshold from its guess
     (``model_error``); 0 registers it on every scan. ``margin``: the learned registration is
     kept when its fit beats constant velocity's by more than this (a share of the points).
+    ``floor``: the learned guess is registered only where constant velocity's own fit is below
+    it (None: wherever ``trigger`` says); a registration that already fits that well leaves
+    the learned one nothing to win, so the second ICP, most of the run's time, is skipped.
     """
 
     fit: str = "inliers"
     trigger: float = 0.0
     margin: float = 0.0
+    floor: float | None = None
 
     def __post_init__(self):
         if self.fit not in FIT_CRITERIA:
@@ -67,6 +71,8 @@ class TwoGuess:
         for name in ("trigger", "margin"):
             if not getattr(self, name) >= 0:
                 raise IcpError(f"two_guess.{name} {getattr(self, name)}: must be >= 0")
+        if self.floor is not None and not np.isfinite(self.floor):
+            raise IcpError(f"two_guess.floor {self.floor}: a number, or None for no floor")
 
 
 def model_error(deviation: np.ndarray, max_range: float) -> float:
@@ -105,7 +111,9 @@ def two_guess_kiss_icp(config, two_guess: TwoGuess):
     ``two_guess.margin``. KISS-ICP's update (threshold, map, motion, pose) then runs on the
     kept one, so a learned guess that lands in a wrong minimum costs time, not accuracy.
     ``motion=None`` is plain KISS-ICP. ``tried`` and ``kept`` count the scans registered
-    from the learned guess too, and those whose learned registration was kept.
+    from the learned guess too, and those whose learned registration was kept; ``fits``
+    holds constant velocity's fit on every scan it was scored on and whether the learned
+    registration was kept there (what ``two_guess.floor`` is chosen from).
     """
     from kiss_icp.kiss_icp import KissICP
     from scipy.spatial import cKDTree
@@ -114,6 +122,10 @@ def two_guess_kiss_icp(config, two_guess: TwoGuess):
 
     class TwoGuessKissICP(KissICP):
         tried = kept = 0
+
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            self.fits: list[tuple[float, bool]] = []
 
         def register_frame(self, frame, timestamps, motion=None):
             frame = self.preprocessor.preprocess(frame, timestamps, self.last_delta)
@@ -131,15 +143,19 @@ def two_guess_kiss_icp(config, two_guess: TwoGuess):
             if motion is not None and not self.local_map.empty() and (
                     two_guess.trigger == 0
                     or model_error(np.linalg.inv(guess) @ pose, max_range) > trigger * sigma):
-                self.tried += 1
-                learned_guess = self.last_pose @ motion
-                learned = self._align(source, learned_guess, sigma)
                 tree = cKDTree(self.local_map.point_cloud())
-                if (map_fit(source, learned, tree, sigma, two_guess.fit)
-                        > map_fit(source, pose, tree, sigma, two_guess.fit) + two_guess.margin
-                        + TIE):
-                    self.kept += 1
-                    guess, pose = learned_guess, learned
+                own_fit = map_fit(source, pose, tree, sigma, two_guess.fit)
+                keep = False
+                if two_guess.floor is None or own_fit < two_guess.floor:
+                    self.tried += 1
+                    learned_guess = self.last_pose @ motion
+                    learned = self._align(source, learned_guess, sigma)
+                    keep = (map_fit(source, learned, tree, sigma, two_guess.fit)
+                            > own_fit + two_guess.margin + TIE)
+                    if keep:
+                        self.kept += 1
+                        guess, pose = learned_guess, learned
+                self.fits.append((round(own_fit, 5), keep))
             # KISS-ICP's update step, on the kept registration
             self.adaptive_threshold.update_model_deviation(np.linalg.inv(guess) @ pose)
             self.local_map.update(frame_downsample, pose)

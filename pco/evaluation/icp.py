@@ -56,7 +56,8 @@ def run_kiss_icp(sequence, voxel_size: float | None = None, max_range: float = 1
     scan i, used as the initial guess of scan i instead of constant velocity
     (``guided_kiss_icp``), or beside it with ``two_guess`` (``two_guess_kiss_icp``; stats
     gain ``tried`` and ``kept``, its scans registered from both guesses and those that
-    kept the learned one). ``beside`` (with ``two_guess``): plain KISS-ICP runs in the same
+    kept the learned one, and ``fits``, constant velocity's fit per scored scan and whether the
+    learned registration was kept there). ``beside`` (with ``two_guess``): plain KISS-ICP runs in the same
     pass over the scans and lends the two-guess run its registration until that one first
     keeps a learned registration (their states are equal up to there); its poses and
     speed come back as ``stats["plain"]``.
@@ -116,7 +117,7 @@ def run_kiss_icp(sequence, voxel_size: float | None = None, max_range: float = 1
     if stats is not None:
         stats.update(_speed(n, clock["shared"] + clock["own"] + clock["lent"]))
         if two_guess is not None:
-            stats.update(tried=odometry.tried, kept=odometry.kept)
+            stats.update(tried=odometry.tried, kept=odometry.kept, fits=odometry.fits)
         if plain is not None:
             stats["plain"] = {"poses": plain_poses, **_speed(n, clock["shared"] + clock["plain"])}
     return poses

@@ -122,10 +122,10 @@ def deeppco_motions(model, drive: Drive) -> tuple[np.ndarray, float]:
 
 
 def two_guess(cfg: Config):
-    """The profile's two-guess settings (``prior.fit``, ``prior.trigger``, ``prior.margin``)."""
+    """The profile's two-guess settings (``prior.fit``, ``.trigger``, ``.margin``, ``.floor``)."""
     from pco.evaluation.guesses import TwoGuess
 
-    return TwoGuess(cfg.prior.fit, cfg.prior.trigger, cfg.prior.margin)
+    return TwoGuess(cfg.prior.fit, cfg.prior.trigger, cfg.prior.margin, cfg.prior.floor)
 
 
 def icp_jobs(cfg: Config, drive: Drive, motions: np.ndarray,
@@ -222,7 +222,7 @@ def study(cfg: Config, run_dir: Path, progress: bool = False) -> tuple[list[dict
             if TWO_GUESS in ran:
                 stats = ran[TWO_GUESS][1]
                 scored[TWO_GUESS].update(settings=settings, tried=stats["tried"],
-                                         kept=stats["kept"])
+                                         kept=stats["kept"], fits=stats.get("fits", []))
             results[d.name] = {**results[d.name], **scored}
             write_json(path[d.name], results[d.name])
     rows, trajectories = [], {}
