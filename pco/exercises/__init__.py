@@ -18,6 +18,7 @@ registry and the check.
 from __future__ import annotations
 
 import importlib
+import math
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -112,6 +113,29 @@ def check(key: str, answer: Any = MISSING, *, prediction: Any = MISSING, **input
     return _say(Verdict(key, "right", message))
 
 
+def number(value) -> float | None:
+    """``value`` as a finite float, or None (a judge's hint then says what it got)."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        return None
+    return x if math.isfinite(x) else None
+
+
+def close(a: float, b: float, rel: float = 1e-3) -> bool:
+    """``a`` within ``rel`` of ``b``, relative to ``b``."""
+    return abs(a - b) <= rel * abs(b)
+
+
+def dict_hint(answer: Any, keys: tuple[str, ...], form: str) -> str | None:
+    """None when ``answer`` is a dict holding ``keys``, else a hint naming the ``form`` asked
+    and what was given."""
+    if isinstance(answer, dict) and set(keys) <= set(answer):
+        return None
+    return (f"answer is a dict {form}, got {type(answer).__name__}"
+            + (f" with keys {sorted(answer)}" if isinstance(answer, dict) else ""))
+
+
 def _same(prediction: Any, truth: Any) -> bool:
     if isinstance(prediction, str) and isinstance(truth, str):
         return prediction.strip().lower() == truth.strip().lower()
@@ -127,4 +151,5 @@ def _say(verdict: Verdict) -> Verdict:
     return verdict
 
 
-__all__ = ["MISSING", "REGISTRY", "Exercise", "Verdict", "WrongAnswer", "check", "exercise", "load"]
+__all__ = ["MISSING", "REGISTRY", "Exercise", "Verdict", "WrongAnswer", "check", "close", "dict_hint",
+           "exercise", "load", "number"]

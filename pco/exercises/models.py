@@ -13,7 +13,9 @@ from fractions import Fraction
 
 import numpy as np
 
-from pco.exercises import exercise
+from pco.exercises import close as _close
+from pco.exercises import dict_hint, exercise
+from pco.exercises import number as _number
 
 #: 03.1's two networks, as the answer names them
 PLAIN, WITH_BN = "as in the paper", "with batch norm"
@@ -40,18 +42,6 @@ def _multiply_adds(layers, spatial) -> list[int]:
         h, w = _conv_out(h, k, s), _conv_out(w, k, s)
         out.append(h * w * c_out * c_in * k * k)
     return out
-
-
-def _number(value) -> float | None:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        return None
-    return x if np.isfinite(x) else None
-
-
-def _close(a: float, b: float, rel: float = 1e-3) -> bool:
-    return abs(a - b) <= rel * abs(b)
 
 
 # --- 03.1: batch norm, and one batch fitted ----------------------------------------------
@@ -290,10 +280,9 @@ def flatten_size(answer, layers, shape):
     (the paper's 64x1800); the map size from the conv formula with padding (kernel - 1) // 2
     layer by layer (``layers``, FlowNetS's), the share within 0.001."""
     flat, share, _, _ = _flownet_counts(layers, shape)
-    if not isinstance(answer, dict) or not {"flatten", "fc_share"} <= set(answer):
-        return ('answer is a dict {"flatten": int, "fc_share": float}, got '
-                f"{type(answer).__name__}" + (f" with keys {sorted(answer)}"
-                                              if isinstance(answer, dict) else ""))
+    hint = dict_hint(answer, ("flatten", "fc_share"), '{"flatten": int, "fc_share": float}')
+    if hint:
+        return hint
     got, got_share = _number(answer["flatten"]), _number(answer["fc_share"])
     if got is None or got_share is None:
         return f"both entries are numbers, got {answer['flatten']!r} and {answer['fc_share']!r}"

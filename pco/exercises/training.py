@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from pco.exercises import exercise
+from pco.exercises import close as _close
+from pco.exercises import dict_hint, exercise
+from pco.exercises import number as _number
 
 #: the 6-DoF components, in the order of a target (notation: p translation, q Euler angles)
 COMPONENTS = ("p_x", "p_y", "p_z", "q_x", "q_y", "q_z")
@@ -26,14 +28,6 @@ def _array(values) -> np.ndarray:
     if hasattr(values, "detach"):
         values = values.detach().cpu().numpy()
     return np.asarray(values, dtype=float)
-
-
-def _number(value) -> float | None:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        return None
-    return x if np.isfinite(x) else None
 
 
 # --- 04.1: k = 1 instead of 100 ------------------------------------------------------------
@@ -64,10 +58,9 @@ def loss_weight(answer, heads, y):
     MSE(q)}`` of Eq. (6) on the run's heads (H, N, 6) against the targets (N, 6), each within
     0.1 %."""
     mse_p, mse_q = _terms(heads, y)
-    if not isinstance(answer, dict) or not {"share", "k_equal"} <= set(answer):
-        return ('answer is a dict {"share": float, "k_equal": float}, got '
-                f"{type(answer).__name__}" + (f" with keys {sorted(answer)}"
-                                              if isinstance(answer, dict) else ""))
+    hint = dict_hint(answer, ("share", "k_equal"), '{"share": float, "k_equal": float}')
+    if hint:
+        return hint
     share, k_equal = _number(answer["share"]), _number(answer["k_equal"])
     if share is None or k_equal is None:
         return f"both entries are numbers, got {answer['share']!r} and {answer['k_equal']!r}"
@@ -94,10 +87,6 @@ def loss_weight(answer, heads, y):
 
 def _share(mse_p: float, mse_q: float, k: float) -> float:
     return k * mse_q / (mse_p + k * mse_q)
-
-
-def _close(a: float, b: float, rel: float = 1e-3) -> bool:
-    return abs(a - b) <= rel * abs(b)
 
 
 # --- 04.2: no reversed and no mirrored pairs -----------------------------------------------
