@@ -156,6 +156,7 @@ prior:
   fit: inliers
   trigger: 0.0
   margin: 0.02
+  floor: 0.95
 robustness:
   sequences:
   - '04'
