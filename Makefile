@@ -56,7 +56,9 @@ bench: $(STAMP)
 # time and runs the fast tests of [tool.mutmut] in pyproject.toml on each mutant; prints every
 # module's score (killed / mutants) and the surviving mutants (`.venv/bin/mutmut show NAME`)
 MUTATE ?= pco.data.corruptions pco.training.augment pco.report.plan pco.studies.learned_prior pco.studies.robustness pco.config.profile \
-          pco.report.tables pco.report.beyond pco.report.publishing pco.results.tables
+          pco.report.tables pco.report.beyond pco.report.publishing pco.results.tables \
+          pco.report.document pco.results.claims pco.studies.crossval pco.studies.held_out \
+          pco.studies.curve pco.studies.recipe_check
 mutate: $(STAMP)
 	$(PY) -m pip install --quiet -r environment/requirements-dev.txt
 	for m in $(MUTATE); do PCO_PROFILE=tiny PCO_STATIC_PLOTS=1 $(VENV)/bin/mutmut run "$$m.*" \

@@ -214,3 +214,106 @@ def test_the_readme_reads_the_same_sentences_back_from_the_report_table(tmp_path
     assert len(lines) == 6  # a heading, a blank line, one sentence per claim, a blank line
     assert "04 t_rel" in "".join(lines)  # the drive read back as text, not the number 4
     assert claims_lines(tmp_path / "missing.csv") == []
+
+
+def test_the_tests_at_their_edges_one_seed_two_seeds_no_spread():
+    # one seed: every number the row reads is there, and none is made up
+    for one in (claims.paired_test([-0.2]), claims.against_one_run([0.1], 0.3)):
+        assert one["n"] == 1 and one["difference"] == pytest.approx(-0.2)
+        assert math.isnan(one["p"]) and math.isnan(one["smallest detectable"])
+    alone = claims.against_one_run([0.1], 0.3)
+    assert alone["test"] == claims.AGAINST_ONE and math.isnan(alone["spread allowed"])
+    assert math.isnan(claims.against_one_run([0.1, float("nan")], 0.3)["spread allowed"])
+    # two seeds are enough: -0.10, -0.12 -> t = -0.11 / (0.01414 / sqrt 2) = -11, 1 dof
+    two = claims.paired_test([-0.10, -0.12])
+    assert two["p"] == pytest.approx(2 * stats.t.sf(11.0, 1))
+    assert two["smallest detectable"] == pytest.approx(
+        (stats.t.ppf(0.975, 1) + stats.t.ppf(0.8, 1)) * 0.01)
+    # 0.10, 0.12 against a run at 0.40: se = 0.01414 sqrt(1 + 1/2)
+    se = np.std([0.10, 0.12], ddof=1) * math.sqrt(1.5)
+    assert claims.against_one_run([0.10, 0.12], 0.40)["p"] == pytest.approx(
+        2 * stats.t.sf(0.29 / se, 1))
+    # no spread at all: the sign decides, and no difference is no evidence
+    assert claims.paired_test([0.0, 0.0, 0.0])["p"] == 1.0
+    flat = claims.against_one_run([0.5, 0.5, 0.5], 0.25)  # (exact in binary: s is 0)
+    assert (flat["p"], flat["smallest detectable"], flat["spread allowed"]) == (0.0, 0.0, math.inf)
+    assert claims._times(flat["spread allowed"]) == "any"
+    assert claims.against_one_run([0.5, 0.5, 0.5], 0.5)["p"] == 1.0
+    # a spread of 1e-9 m on 0.1 m is a spread (the tolerance is relative: 1e-9 of the largest)
+    tiny = claims.paired_test([0.1, 0.1 + 1e-9, 0.1])
+    assert tiny["smallest detectable"] > 0 and tiny["p"] > 0
+
+
+def test_holm_keeps_nan_and_caps_at_one():
+    adjusted = claims.holm([0.01, float("nan")])
+    assert adjusted[0] == pytest.approx(0.02) and math.isnan(adjusted[1])
+    assert list(claims.holm([0.6, 0.7])) == [1.0, 1.0]  # 1.2 and 0.7 -> at most 1
+
+
+def test_a_verdict_needs_p_below_alpha_and_the_paper_side_strictly_lower():
+    assert claims._read(-0.1, claims.ALPHA) == "cannot tell"  # p < ALPHA, not p <= ALPHA
+    assert claims._read(-0.1, 0.01) == "holds"
+    assert claims._read(0.0, 0.01) == "does not hold"  # a tie is no win
+
+
+def test_a_pair_of_two_seeds_with_a_tie():
+    t2 = {"translation_subnet": runs({"04": [(0.10, 0.5), (0.11, 0.6)]}),
+          "flownet_subnet": runs({"04": [(0.10, 0.2), (0.21, 0.3)]})}
+    t, r = claims.division_of_labour(t2, ["04"])
+    # differences 0.0 and -0.1: one seed agrees (a tie does not); mean -0.05, se 0.05, t = -1
+    assert t["runs agreeing"] == "1 of 2" and t["n"] == 2
+    assert t["p"] == pytest.approx(0.5)  # 2 * (Cauchy's tail beyond 1) = 2 * 0.25
+    assert t["std"] == pytest.approx(np.std([0.10, 0.11], ddof=1))
+    assert r["paper's side"] == "FlowNet sub-network" and r["rival"] == "Translation Sub-Network"
+
+
+def test_claim_1_never_takes_the_mean_motion_predictor_for_a_rival():
+    results = {"deeppco": {"04": {"t_rel_m": 0.1, "r_rel_deg": 0.2}},
+               "mean_motion": {"04": {"t_rel_m": 0.01, "r_rel_deg": 0.01}},  # better than all
+               "mystery_net": {"04": {"t_rel_m": 0.40, "r_rel_deg": 0.8}}}
+    rows = claims.best_in_table_i(results, table2(), ["04"])
+    assert [r["rival"] for r in rows] == ["mystery_net", "mystery_net"]  # no display name: its own
+    assert [r["rival mean"] for r in rows] == [0.40, 0.8]
+    with pytest.raises(claims.ClaimError, match="claim 1 needs the other networks' runs"):
+        claims.best_in_table_i({m: results[m] for m in ("deeppco", "mean_motion")}, table2(),
+                               ["04"])
+
+
+def test_a_beaten_claim_1_is_corrected_up_to_one_at_most():
+    # ResNet18 at 0.105 under DeepPCO's 0.10-0.12: p 0.71 alone, x2 others -> 1, not 1.41
+    rows = by_row(claims.claims_table(others(t04=0.105), table2(), ["04", "10"]), 1)
+    row = rows["04", "t_rel (m)"]
+    assert row["rival"] == "ResNet18" and row["p"] == 1.0 and row["verdict"] == "cannot tell"
+
+
+def test_the_held_out_rows_name_their_sides_and_need_every_model():
+    one_seed = {m: held([{"08": (t, 0.2), "12": (t + 0.4, 0.9)}]) for m, t in
+                (("translation_subnet", 0.1), ("flownet_subnet", 0.2),
+                 ("deeppco_single_branch", 0.3))}
+    rows = claims.held_out_rows(one_seed, "held_out")
+    assert [(r["claim"], r["metric"], r["paper's side"], r["rival"], r["n"]) for r in rows] == [
+        (2, "t_rel (m)", "Translation Sub-Network", "FlowNet sub-network", 2),
+        (2, "r_rel (deg)", "FlowNet sub-network", "Translation Sub-Network", 2),
+        (3, "t_rel (m)", "Two branches (Table III)", "Single branch FC", 2),
+        (3, "r_rel (deg)", "Two branches (Table III)", "Single branch FC", 2)]
+    assert (rows[0]["mean"], rows[0]["rival mean"]) == pytest.approx((0.3, 0.4))  # 08 and 12
+    with pytest.raises(claims.ClaimError, match="no held-out scores of flownet_subnet"):
+        claims.held_out_rows({m: v for m, v in one_seed.items() if m != "flownet_subnet"},
+                             "held_out")
+
+
+def test_a_claim_every_row_refutes_does_not_hold_and_an_old_table_says_less():
+    t2 = table2()  # the Translation Sub-Network worse at t, the FlowNet one worse at r
+    t2["translation_subnet"] = runs({d: [(0.30, 0.2), (0.31, 0.3), (0.32, 0.25)]
+                                     for d in ("04", "10")})
+    t2["flownet_subnet"] = runs({d: [(0.10, 0.5), (0.11, 0.6), (0.12, 0.55)]
+                                 for d in ("04", "10")})
+    table = claims.claims_table(others(), t2, ["04", "10"])
+    line = claims.sentences(table)[1]
+    assert line == ("Claim 2, the Translation Sub-Network is better at translation and the "
+                    "FlowNet sub-network at orientation (Table II): does not hold here; holds on "
+                    "0 of 4; does not hold on 4 (04 t_rel, 04 r_rel, 10 t_rel, 10 r_rel) (drive "
+                    "x metric on 04, 10; paired t-test over the seeds; Holm over the 4 rows at "
+                    "p < 0.05).")
+    old = claims.sentences(table.drop(columns="test"))[1]  # a table written before the tests
+    assert old.endswith("(drive x metric, t-test over the seeds at p < 0.05).")

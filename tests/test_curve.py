@@ -105,8 +105,44 @@ def test_verdict_sentences_carry_the_numbers():
     assert "FlowNet sub-network's own translation is the better one (0.096 m" in lines[2]
     assert "tails the runs are 80 % below" in lines[3] and "held-out drives 40 % below" in lines[3]
     assert "pairs^-0." in lines[4]
+    assert lines[0].endswith("(± 0.000 over 1 seed at the largest), 40 % below the mean-motion "
+                             "predictor (0.200 m).")
+    assert lines[3].endswith("held-out drives 40 % below it: the tails, on the streets and at "
+                             "the speeds of the training pairs, flatter them.")
+    assert lines[4].startswith("A power law fitted to the means (200-3,200 pairs: t_rel ~ pairs^-")
     none = curve.summarise(rows({200: [(0.30, 0.20)], 800: [(0.25, 0.20)]}))
-    assert "At no size" in curve.verdict(none, None)[1]
+    assert curve.verdict(none, None)[1] == "At no size is it 30% below the constant guess."
+    assert curve.verdict(none, None)[-1] == (
+        "The curve is not still falling at its largest size: no power law fitted.")
+
+
+def test_the_verdict_at_its_edges():
+    # exactly 30 % below counts; the Translation Sub-Network the better head; tails no kinder
+    # than the held-out drives (0.7 of the constant guess on both)
+    made = rows({200: [(0.5, 0.5)], 800: [(0.35, 0.5)]})
+    for r in made:
+        r["flownet_subnet"], r["tail_deeppco"], r["tail_mean_motion"] = 0.9, 0.7, 1.0
+    s = curve.summarise(made)
+    lines = curve.verdict(s, None)
+    assert "(± 0.000 over 1 seed at the largest)" in lines[0]
+    assert lines[1] == "It is 30% below the constant guess from 800 pairs on."
+    assert lines[2] == ("At 800 pairs the Translation Sub-Network's own translation is the better "
+                        "one (0.350 m against 0.900 m).")
+    assert lines[3].endswith("here the tails are no kinder than the held-out drives.")
+    s2 = curve.summarise(rows({200: [(0.35, 0.5), (0.33, 0.5)], 800: [(0.3, 0.5), (0.32, 0.5)]}))
+    assert "over 2 seeds at the largest" in curve.verdict(s2, None)[0]
+    # tails at 0.3 / 0.5 kinder than held out at 0.3 / 0.2, though 0.3 x 0.5 > 0.3 x 0.2
+    made = rows({200: [(0.3, 0.2)]})
+    made[0]["tail_deeppco"], made[0]["tail_mean_motion"] = 0.3, 0.5
+    assert curve.verdict(curve.summarise(made), None)[3].endswith("flatter them.")
+    # a point of one seed has no spread (0, not NaN); the seeds come first
+    one = curve.summarise(rows({200: [(0.3, 0.2)], 800: [(0.2, 0.2), (0.4, 0.2)]}))
+    assert one.loc[200, "deeppco std"] == 0.0 and list(one.columns)[0] == "seeds"
+    # no law for a curve flat at its end, nor for one rising overall though falling at its end
+    flat_end = curve.summarise(rows({100: [(0.5, 0.5)], 400: [(0.3, 0.5)], 1600: [(0.3, 0.5)]}))
+    assert curve.power_law(flat_end) is None
+    rising = curve.summarise(rows({100: [(0.1, 0.5)], 400: [(0.5, 0.5)], 1600: [(0.4, 0.5)]}))
+    assert curve.power_law(rising) is None
 
 
 def test_tiny_curve_end_to_end_reuses_its_runs_and_knows_when_it_is_stale(tmp_path, monkeypatch):
@@ -138,6 +174,49 @@ def test_the_command_names_what_is_wrong(capsys):
     assert "pco curve: profile 'tiny'" in capsys.readouterr().out
     assert cli(["curve", "--profile", "nope"]) == 2
     assert "profile 'nope'" in capsys.readouterr().err
+
+
+def test_the_curve_configs_leave_the_profile_as_it_was_and_its_identity_drops_paths_and_seeds(
+        tmp_path, monkeypatch):
+    from pco.config import work_root
+    from pco.data.synthetic import VERSION
+
+    monkeypatch.setenv("PCO_HOME", str(tmp_path))
+    cfg = load_config("tiny")
+    before = cfg.to_dict()
+    ccfg, scfg = curve.curve_config(cfg), curve.scoring_config(cfg)
+    assert cfg.to_dict() == before  # both are copies
+    assert (ccfg.data.val, ccfg.data.held_out) == ([], [])
+    assert ccfg.data.synthetic_root == str(work_root() / "data" / "synthetic-tiny-curve")
+    assert (scfg.data.train, scfg.data.val, scfg.data.held_out) == ([], [], [])
+    assert scfg.data.sequences == scfg.data.test == ["01"]
+    ident = curve.identity(cfg)
+    assert set(ident) == {"training", "world", "held_out", "held_out_frames", "drives", "steps"}
+    assert (ident["world"], ident["held_out"], ident["held_out_frames"], ident["drives"],
+            ident["steps"]) == (VERSION, ["01"], cfg.data.frames, ["00"], 6)
+    assert not {"synthetic_root", "kitti_root", "sequences", "train", "test", "val"} & set(
+        ident["training"]["data"])
+    assert not {"seed", "seeds", "num_workers"} & set(ident["training"]["train"])
+    assert not {"recipes", "name"} & set(ident["training"])
+    # so a curve is the same whatever its seeds, workers or the folder its data are in
+    other = load_config("tiny", {"train.seed": 7, "train.seeds": [5], "train.num_workers": 3,
+                                 "data.synthetic_root": str(tmp_path / "elsewhere")})
+    assert curve.identity(other) == ident
+    assert curve.identity(load_config("tiny", {"data.kitti_root": str(tmp_path)}))["world"] is None
+
+
+def test_the_schedule_counts_each_augmented_copy_and_a_split_may_fill_its_drive():
+    cfg = load_config("quick")  # reverse and mirror: 4 samples a pair; batch 16
+    assert curve.schedule(load_config("quick", {"train.reverse_aug": False}), 200) == (84, 25, 56)
+    assert curve.schedule(load_config("quick", {"train.mirror_aug": False}), 200) == (84, 25, 56)
+    assert curve.schedule(load_config("quick", {"train.reverse_aug": False,
+                                                "train.mirror_aug": False}), 200) == (162, 13, 108)
+    assert curve.schedule(cfg, 100_000) == (1, 2094, 1)  # more batches than steps: one epoch
+    tails = load_config("tiny", {"train.val_fraction": 0.2})
+    full = curve.split_for(tails, 8, {"00": 10})  # 8 pairs and a tail of 2: all of a 10-pair drive
+    assert full.train == [("00", 0, 8)] and full.val == [("00", 8, 10)]
+    one = curve.split_for(load_config("tiny", {"train.val_fraction": 0.0}), 1, {"00": 5})
+    assert one.train == [("00", 0, 1)] and one.val == []
 
 
 def test_a_curve_made_before_a_new_setting_is_not_stale_until_that_setting_changes():
@@ -226,3 +305,312 @@ def test_a_runs_time_is_its_samples_over_the_timed_rate():
     plan = curve.CurvePlan(cfg, "CPU", runs, samples_per_s=8.0)
     assert plan.run_seconds(runs[0]) == pytest.approx(3 * 10 * 16 / 8.0)  # 60 s
     assert plan.seconds == pytest.approx(60.0)  # the reused run costs nothing
+
+
+class _Figure:
+    """Stands in for a matplotlib figure: records what it is saved as, writes an empty file."""
+
+    def __init__(self, made_from, saved):
+        self.made_from, self.saved = made_from, saved
+
+    def savefig(self, path, **kwargs):
+        self.saved.append((path.name, kwargs, self.made_from))
+        path.write_bytes(b"")
+
+
+def test_the_curve_report_is_written_from_its_rows_and_read_back(tmp_path, monkeypatch, capsys):
+    """write_curve on hand-made rows (the plots stubbed): curve.md's run line, table and verdict,
+    runs.csv read back by read_curve as the same rows, identity.json telling when it is stale."""
+    import importlib
+
+    from pco.config import for_model, relative_path
+
+    findings = importlib.import_module("pco.studies.curve.findings")
+    saved = []
+    monkeypatch.setattr("pco.viz.curve.plot_curve",
+                        lambda summary, fit: _Figure(("curve", list(summary.index), fit), saved))
+    monkeypatch.setattr("pco.viz.curve.plot_tails", lambda rows: _Figure(("tails", len(rows)), saved))
+    report = tmp_path / "report"
+    cfg = load_config("quick", {"curve.report": str(report)})  # DeepPCO's recipe: batch 16
+    made = rows({200: [(0.30, 0.20), (0.32, 0.20)], 800: [(0.16, 0.20)], 3200: [(0.12, 0.20)]})
+    for i, r in enumerate(made):
+        r["precision"] = "bf16" if i else "float32"
+    md = curve.write_curve(cfg, made, report, "python -m pco curve", 3570.0, "a test machine")
+    assert md == report / "curve.md"
+    summary = curve.summarise(made)
+    fit = curve.power_law(summary)
+    tight = {"dpi": 110, "bbox_inches": "tight"}
+    assert saved == [("curve.png", tight, ("curve", [200, 800, 3200], fit)),
+                     ("tails.png", tight, ("tails", 4))]
+    t = for_model(cfg, "deeppco").train
+    assert (t.batch_size, t.lr) == (16, 0.0006)
+    assert md.read_text().split("\n\n") == [
+        "# How much data DeepPCO needs: the learning curve",
+        "Written by `python -m pco curve` on a test machine, 60 min wall (bf16, float32 "
+        f"training). Profile `quick`: DeepPCO at width {cfg.model.width:g}, "
+        f"{cfg.encoding.height}x{cfg.encoding.width} images, the profile's recipe (batch 16, lr "
+        f"0.0006), {cfg.curve.steps} optimizer steps per run at every size; pairs from drives 00, "
+        f"01, 02, 03, 05, 06, 07 ({relative_path(curve.curve_config(cfg).data_root)}), scored on "
+        "the whole drives 08, 09, held out from every run (the test drives are not used).",
+        "t_rel (m), Table I's pooled RMSE, on the held-out drives (the tail columns: on each run's "
+        "validation tail); the mean over seeds, and DeepPCO's spread (std, ddof 1). SN: DeepPCO's "
+        "sub-networks, each head's own translation.",
+        curve.display_table(summary).to_markdown(floatfmt=".4f"),
+        "![curve](curve.png)", "![tails](tails.png)", "## What it shows",
+        "\n".join(f"- {line}" for line in curve.verdict(summary, fit)) + "\n"]
+    # 200 pairs: two seeds, the mean of 0.30 and 0.32 and their spread (std, ddof 1)
+    assert "|     200 |       2 |        0.3100 |          0.0141 |" in md.read_text()
+    for name in ("runs.csv", "curve.csv", "curve.png", "tails.png"):
+        assert (report / name).is_file(), name
+    assert (report / "identity.json").read_text() == json.dumps(curve.identity(cfg), indent=1)
+    back, stale = curve.read_curve(cfg)
+    assert stale == [] and back == made
+    assert curve.curve_rows(cfg) == made and capsys.readouterr().out == ""
+    changed = load_config("quick", {"curve.report": str(report), "curve.steps": 7,
+                                    "curve.held_out": ["08"]})
+    assert curve.read_curve(changed)[1] == ["held_out changed since it was made",
+                                            "steps changed since it was made"]
+    assert curve.curve_rows(changed) == made
+    assert capsys.readouterr().out == (
+        f"note: the curve in {relative_path(report)} is stale (held_out changed since it was "
+        "made; steps changed since it was made); `make curve` remakes it\n")
+    curve.curve_rows(changed, verbose=False)
+    assert capsys.readouterr().out == ""
+    monkeypatch.setattr(findings, "run_curve", lambda c, verbose: ["trained", c.name, verbose])
+    assert curve.curve_rows(load_config("tiny"), verbose=False) == ["trained", "tiny", False]
+    with pytest.raises(curve.CurveError, match="no learning curve at .*runs.csv.*make curve "
+                                               "PROFILE=tiny"):
+        curve.read_curve(load_config("tiny", {"curve.report": str(tmp_path / "none")}))
+    # written again into the same folder, and into one whose parents do not exist yet; rows
+    # without a precision were trained in float32
+    for folder in (report, tmp_path / "a" / "b"):
+        plain = [{k: v for k, v in r.items() if k != "precision"} for r in made]
+        curve.write_curve(cfg, plain, folder, "make curve", 60.0, "m")
+        assert "1 min wall (float32 training)" in (folder / "curve.md").read_text()
+
+
+def test_the_report_table_names_every_score_and_a_count_reads_as_a_count():
+    s = curve.summarise(rows({200: [(0.30, 0.20), (0.34, 0.20)], 800: [(0.16, 0.20)]}))
+    table = curve.display_table(s)
+    assert list(table.columns) == [
+        "seeds", "DeepPCO (m)", "DeepPCO ± (m)", "Translation SN (m)", "FlowNet SN (m)",
+        "mean motion (m)", "tail: DeepPCO (m)", "tail: mean motion (m)",
+        "DeepPCO vs mean motion (%)"]
+    assert list(table["seeds"]) == ["2", "1"]
+    assert table.loc[200, "DeepPCO (m)"] == pytest.approx(0.32)
+    assert table.loc[200, "DeepPCO ± (m)"] == pytest.approx(np.std([0.30, 0.34], ddof=1))
+    assert table.loc[800, "FlowNet SN (m)"] == pytest.approx(0.128)
+    assert table.loc[800, "DeepPCO vs mean motion (%)"] == pytest.approx(-20.0)
+    from pco.studies.curve.findings import _count
+
+    assert [_count(n) for n in (999.4, 12_345.6, 4.5e9, 1e9)] == [
+        "999", "12,300", "4.5e+09", "1e+09"]
+
+
+def test_run_curve_runs_every_point_and_seed_smallest_first(monkeypatch):
+    import importlib
+
+    runs = importlib.import_module("pco.studies.curve.runs")
+    cfg = load_config("tiny", {"curve.pairs": [24, 8], "curve.seeds": [1, 0]})
+
+    def run_point(c, n, seed, verbose):
+        assert c is cfg
+        return n, seed, verbose
+
+    monkeypatch.setattr(runs, "run_point", run_point)
+    assert curve.run_curve(cfg, verbose=False) == [(8, 1, False), (8, 0, False), (24, 1, False),
+                                                   (24, 0, False)]
+    assert curve.run_curve(cfg)[0] == (8, 1, True)
+
+
+def test_a_finished_run_is_reused_only_under_the_same_identity(tmp_path, monkeypatch):
+    monkeypatch.setenv("PCO_HOME", str(tmp_path))
+    cfg = load_config("tiny")
+    assert curve.finished(cfg, 8, 0) is None  # not run yet
+    folder = curve.run_folder(cfg, 8, 0)
+    assert folder == cfg.runs_dir / "curve-tiny" / "pairs8-seed0"
+    folder.mkdir(parents=True)
+    (folder / "curve.json").write_text(json.dumps({"identity": curve.identity(cfg),
+                                                   "row": {"pairs": 8, "deeppco": 0.5}}))
+    assert curve.finished(cfg, 8, 0) == {"pairs": 8, "deeppco": 0.5}
+    assert curve.finished(load_config("tiny", {"train.lr": 0.01}), 8, 0) is None
+    (folder / "curve.json").write_text(json.dumps({"row": {"pairs": 8}}))  # no identity saved
+    assert curve.finished(cfg, 8, 0) is None
+    assert curve.report_folder(cfg) == curve.design.PROJECT_ROOT / "results" / "curve-tiny"
+    assert curve.report_folder(load_config("tiny", {"curve.report": str(tmp_path)})) == tmp_path
+
+
+def test_the_curve_plan_counts_its_runs_scans_and_bytes_and_asks_when_large(tmp_path,
+                                                                            monkeypatch):
+    """plan_curve with the trainer's timing and the free space stubbed; its first screen,
+    its questions and its disk check on the numbers it holds."""
+    from pco.report.plan import ASK_BYTES, ASK_SECONDS, _encoded_bytes
+
+    from pco.config import work_root
+
+    monkeypatch.setenv("PCO_HOME", str(tmp_path))
+    asked = []
+
+    def time_model(c, model, device):
+        asked.append((c.data.synthetic_root, model, device))
+        return 80.0, 0, 0
+
+    monkeypatch.setattr("pco.training.costs.time_model", time_model)
+    monkeypatch.setattr("pco.report.plan.free_space", lambda where: (
+        3 * 2**30 if where == work_root() else 0, 0))
+    cfg = load_config("tiny", {"curve.pairs": [8, 16], "curve.seeds": [0, 1]})
+    plan = curve.plan_curve(cfg, "cpu", "a CPU")
+    assert plan.cfg is cfg
+    assert [(r["pairs"], r["seed"], r["status"]) for r in plan.runs] == [
+        (8, 0, "train"), (8, 1, "train"), (16, 0, "train"), (16, 1, "train")]
+    assert asked == [(curve.curve_config(cfg).data.synthetic_root, "deeppco", "cpu")]
+    assert [(r["epochs"], r["steps"]) for r in plan.runs] == [curve.schedule(cfg, n)[:2]
+                                                               for n in (8, 8, 16, 16)]
+    ccfg = curve.curve_config(cfg)
+    assert plan.scans == ccfg.data.frames * len(ccfg.data.sequences)  # nothing simulated yet
+    per_scan = cfg.sensor.beams * cfg.sensor.azimuth_steps * 0.92 * 16  # returns x 16 bytes
+    assert plan.data_bytes == int(plan.scans * (per_scan + _encoded_bytes(cfg, "panoramic") + 128))
+    assert (plan.samples_per_s, plan.free, plan.device) == (80.0, 3 * 2**30, "a CPU")
+    assert str(curve.plan_curve(cfg, "cpu").device) == "cpu"
+    # a run finished under the same identity is reused; a drive simulated whole is not redone,
+    # one simulated in part is
+    folder = curve.run_folder(cfg, 16, 1)
+    folder.mkdir(parents=True)
+    (folder / "curve.json").write_text(json.dumps({"identity": curve.identity(cfg),
+                                                   "row": {"pairs": 16}}))
+    velodyne = ccfg.data_root / "sequences" / "00" / "velodyne"
+    velodyne.mkdir(parents=True)
+    for i in range(ccfg.data.frames):
+        (velodyne / f"{i:06d}.bin").write_bytes(b"")
+    (velodyne / "000000.txt").write_bytes(b"")  # not a scan
+    assert curve.plan_curve(cfg, "cpu").scans == 0
+    (velodyne / "000000.bin").unlink()
+    plan = curve.plan_curve(cfg, "cpu")
+    assert plan.scans == ccfg.data.frames
+    assert [r["status"] for r in plan.runs] == ["train", "train", "train", "reuse"]
+    # a hand-made plan: 3 x 10 steps of batch 8 at 80 samples/s, 3 s a run; one reused
+    runs = [{"pairs": 8, "seed": 0, "epochs": 3, "steps": 10, "status": "train"},
+            {"pairs": 8, "seed": 1, "epochs": 3, "steps": 10, "status": "train"},
+            {"pairs": 16, "seed": 0, "epochs": 3, "steps": 10, "status": "reuse"}]
+    plan = curve.CurvePlan(cfg, "a CPU", runs, 80.0, scans=56, data_bytes=ASK_BYTES, free=ASK_BYTES)
+    assert plan.seconds == pytest.approx(6.0)
+    assert plan.questions() == [] and not plan.needs_asking()
+    plan.check_disk()  # exactly the free space: fits
+    assert plan.first_screen().splitlines() == [
+        "pco curve: profile 'tiny', DeepPCO on 8, 16 distinct pairs from drives 00, scored on "
+        "01 (whole, held out from every run)",
+        "device: a CPU: 80 samples/s",
+        "data: 56 scans to simulate (5.0 GB with their encoded cache), 5.0 GB free",
+        "", "  pairs seed epochs  steps   min  status",
+        "      8    0      3     30   0.1  train",
+        "      8    1      3     30   0.1  train",
+        "     16    0      3     30   0.1  reuse",
+        "", "time: about 0 min for the 2 of 3 runs not finished yet (timed here; data and "
+        "scoring on top)"]
+    plan.data_bytes = ASK_BYTES + 2**30
+    assert plan.questions() == ["the curve takes about 0.0 h and writes 6.0 GB"]
+    assert plan.needs_asking()
+    with pytest.raises(curve.CurveError, match="writes about 6.0 GB, 5.0 GB is free"):
+        plan.check_disk()
+    plan.data_bytes, plan.samples_per_s = 0, 2 * 3 * 10 * 8 / 4860.1  # 1.35 h, 81.0 min
+    assert plan.questions() == ["the curve takes about 1.4 h and writes 0.0 GB"]
+    assert "time: about 81 min for the 2 of 3 runs" in plan.first_screen()
+    plan.samples_per_s = 2 * 3 * 10 * 8 / ASK_SECONDS  # exactly the limit: not asked
+    assert plan.questions() == []
+    quick = curve.CurvePlan(load_config("quick"), "a CPU", runs, 80.0)
+    assert quick.first_screen().splitlines()[0] == (
+        "pco curve: profile 'quick', DeepPCO on 200, 400, 800, 1600, 3200 distinct pairs from "
+        "drives 00, 01, 02, 03, 05, 06, 07, scored on 08, 09 (whole, held out from every run)")
+
+
+def test_run_point_trains_its_pieces_with_its_schedule_and_records_its_row(tmp_path, monkeypatch,
+                                                                           capsys):
+    """run_point with every step stubbed and each stub checking what it is given: the configs,
+    the data it prepares, the schedule fit trains, each head scored on the held-out drives, the
+    tail, the precision, the row written beside the run; a finished point is not trained."""
+    import importlib
+    from types import SimpleNamespace
+
+    from pco.training.splits import Split
+
+    runs = importlib.import_module("pco.studies.curve.runs")
+    cfg = load_config("tiny")
+
+    def forward(*steps):
+        y = np.zeros((len(steps), 6))
+        y[:, 0] = steps
+        return y
+
+    ccfg = SimpleNamespace(name="ccfg", train=SimpleNamespace(), data=SimpleNamespace(train=["00"]))
+    scfg = SimpleNamespace(name="scfg", data=SimpleNamespace(test=["20"]))
+    targets = {("ccfg", "00"): forward(1, 1, 1, 1, 2, 2), ("scfg", "20"): forward(1, 1, 1, 1)}
+    calls = []
+
+    def record(name, value=None):
+        def stub(*args, **kwargs):
+            calls.append((name, *[getattr(a, "name", a) for a in args],
+                          *sorted((k, getattr(v, "name", v)) for k, v in kwargs.items())))
+            return value
+        return stub
+
+    def fit(c, model, run_dir, split, max_steps, checkpoints, progress, verbose):
+        calls.append(("fit", c.name, model, run_dir.name, max_steps, checkpoints, progress, verbose,
+                      (c.train.epochs, c.train.lr_step, c.train.seed)))
+        run_dir.mkdir(parents=True)
+        (run_dir / "run.json").write_text(json.dumps({"amp": "bf16"}))
+        return SimpleNamespace(best_epoch=2, model="weights")
+
+    def predict_sequence(model, c, name, s, head=None):
+        assert (model, name) == ("weights", "deeppco")
+        truth = targets[c.name, s]
+        return {None: truth * 0.5, 0: truth * 0.5, 1: truth * 0.0}[head]  # each head its own
+
+    split = Split(train=[("00", 0, 4)], val=[("00", 4, 6)])
+    for name, value in {"finished": record("finished"), "curve_config": record("curve", ccfg),
+                        "scoring_config": record("scoring", scfg),
+                        "schedule": record("schedule", (3, 2, 1)),
+                        "split_for": record("split_for", split),
+                        "identity": lambda c: {"of": c.name},
+                        "run_folder": lambda c, n, seed: tmp_path / f"{c.name}-{n}-{seed}"}.items():
+        monkeypatch.setattr(runs, name, value)
+    monkeypatch.setattr("pco.training.train.fit", fit)
+    monkeypatch.setattr("pco.training.training_data.prepare_data", record("prepare"))
+    monkeypatch.setattr("pco.data.ensure_dataset", record("ensure"))
+    monkeypatch.setattr("pco.evaluation.experiments.relative_targets",
+                        lambda c, s: targets[c.name, s])
+    monkeypatch.setattr("pco.evaluation.experiments.predict_sequence", predict_sequence)
+    row = runs.run_point(cfg, 4, 1)
+    assert calls == [("finished", "tiny", 4, 1), ("curve", "tiny"), ("scoring", "tiny"),
+                     ("schedule", "tiny", 4), ("prepare", "ccfg", "deeppco", ["00"], ("progress", False)),
+                     ("ensure", "scfg", ("progress", False)), ("split_for", "tiny", 4, {"00": 6}),
+                     ("fit", "ccfg", "deeppco", "tiny-4-1", 2, False, False, False, (3, 1, 1))]
+    saved = (tmp_path / "tiny-4-1" / "curve.json").read_text()
+    assert saved == json.dumps({"identity": {"of": "tiny"}, "row": row}, indent=1)
+    seconds = row.pop("seconds")
+    assert seconds >= 0 and seconds == round(seconds, 1)
+    # held out at 1 m a pair: DeepPCO and its translation head half short, the FlowNet head
+    # all; the training pairs' mean (1 m) exact there, 1 m short on the 2 m tail
+    assert row == {"pairs": 4, "seed": 1, "epochs": 3, "steps": 6, "best epoch": 2,
+                   "deeppco": pytest.approx(0.5 / 3 ** 0.5),
+                   "translation_subnet": pytest.approx(0.5 / 3 ** 0.5),
+                   "flownet_subnet": pytest.approx(1 / 3 ** 0.5), "mean_motion": pytest.approx(0.0),
+                   "tail_deeppco": pytest.approx(1 / 3 ** 0.5),
+                   "tail_mean_motion": pytest.approx(1 / 3 ** 0.5), "precision": "bf16"}
+    assert capsys.readouterr().out == (f"pairs      4 seed 1: 3 epochs x 2 steps in {seconds:.0f} "
+                                       "s, held-out t_rel 0.2887 m (mean motion 0.0000)\n")
+    # no tail, no mixed precision
+    monkeypatch.setattr(runs, "split_for", record("split_for", Split(train=[("00", 0, 4)])))
+    monkeypatch.setattr(runs, "run_folder", lambda c, n, seed: tmp_path / "plain")
+
+    def fit_plain(c, model, run_dir, **kwargs):
+        run_dir.mkdir(parents=True)
+        (run_dir / "run.json").write_text("{}")
+        return SimpleNamespace(best_epoch=1, model="weights")
+
+    monkeypatch.setattr("pco.training.train.fit", fit_plain)
+    plain = runs.run_point(cfg, 4, 0, verbose=False)
+    assert "tail_deeppco" not in plain and plain["precision"] == "float32"
+    assert capsys.readouterr().out == ""
+    calls.clear()  # a finished point: its row, nothing trained
+    monkeypatch.setattr(runs, "finished", lambda c, n, seed: {"pairs": n, "seed": seed})
+    assert runs.run_point(cfg, 8, 2) == {"pairs": 8, "seed": 2} and calls == []

@@ -167,3 +167,49 @@ def test_validation_name_and_epochs_line_follow_the_profile():
     assert document.validation_name(tails) == "validation tails"
     assert document.validation_name(load_config("tiny", {"data.held_out": [], "data.val": [],
                                                           "train.val_fraction": 0.0})) == ""
+
+
+def test_the_recipe_check_line_says_what_the_committed_check_found(monkeypatch):
+    """Only a run on Section V-B's recipe gets the line: none committed (bold), the models
+    that collapsed (bold, by name) or none collapsed (plain)."""
+    from pco.studies import recipe_check
+
+    paper = load_config("paper")
+    where = "`docs/results/recipe-check` (`python -m pco recipe-check`)"
+    found = {"check": None}
+    monkeypatch.setattr(recipe_check, "read_collapsed", lambda folder=None: found["check"])
+    assert document.recipe_check_line(paper) == [f"**Recipe check: none committed at {where}.**", ""]
+    found["check"] = ["pointnet", "deepvo"]
+    assert document.recipe_check_line(paper) == [
+        "**Recipe check: under these training settings at quick's size, pointnet, deepvo "
+        f"collapsed to a constant prediction ({where}).**", ""]
+    found["check"] = []
+    assert document.recipe_check_line(paper) == [
+        f"Recipe check: under these training settings at quick's size no model collapsed ({where}).",
+        ""]
+    assert document.recipe_check_line(load_config("tiny")) == []  # not the paper's recipe
+
+
+def test_what_the_epoch_is_chosen_on_is_named_in_the_headings_and_table_ii():
+    quick = load_config("quick")
+    assert document.validation_name(quick) == f"{len(quick.held_out) + 2} held-out drives"
+    assert document.validation_name(load_config("quick", {"data.held_out": []})) == (
+        "held-out drives 08 and 09")
+    joint = {"tables.subnetworks_alone": False, "data.held_out": [], "data.unseen": []}
+    last = load_config("tiny", {**joint, "data.val": [], "train.val_fraction": 0.0})
+    assert "validation loss (none here: the last epoch), and on a GPU" in "".join(
+        document.table_ii_text(last))
+    tails = load_config("tiny", {**joint, "data.val": [], "train.val_fraction": 0.1})
+    assert "validation loss (validation tails), and on a GPU" in "".join(
+        document.table_ii_text(tails))
+
+
+def test_the_run_line_names_real_kitti_and_says_nothing_of_no_reuse(written, monkeypatch):
+    """The data named by the profile (real KITTI where kitti_root is set), no reuse sentence
+    when no training was reused, and the verdicts read from the run's own folder."""
+    monkeypatch.setattr(document, "summary", lambda out: [f"Read from {out.name}."])
+    text = written("tiny", {"data.kitti_root": "/nowhere/kitti"}, reused=(0, 5))
+    first = text.split("\n\n")[1]
+    assert first.startswith("Profile `tiny` on real KITTI at `/nowhere/kitti`;")
+    assert "this command;" not in first and "total 12.3 min." in first
+    assert "Read from tiny." in text

@@ -369,6 +369,139 @@ def test_held_out_scores_are_reused_only_while_newer_than_the_weights_and_the_da
     assert held_out.evaluate_held_out(cfg, "deeppco", run) == fresh
 
 
+def _forward(*steps):
+    """(N, 6) relative poses that move only along x, m per pair."""
+    y = np.zeros((len(steps), 6))
+    y[:, 0] = steps
+    return y
+
+
+#: hand-made drives: 08 and 09 at the training pairs' 1 m a pair, 12 at 2 m, 30 speeding up
+DRIVES = {"08": _forward(1, 1, 1, 1), "09": _forward(1, 1, 1, 1), "12": _forward(2, 2, 2, 2),
+          "30": _forward(1, 1, 3, 3)}
+
+
+def test_held_out_scores_are_each_drives_own_and_their_mean(monkeypatch):
+    """pco.studies.held_out on hand-made drives (no data, no model): each drive's t_rel, r_rel
+    and speed bias per half, their means, and the mean-motion predictor of the training pairs."""
+    from pco.config import load_config
+    from pco.studies import held_out
+
+    def relative_targets(c, s):
+        assert c.name == "quick"  # the profile's own drives
+        return DRIVES[s]
+
+    monkeypatch.setattr("pco.evaluation.experiments.relative_targets", relative_targets)
+    monkeypatch.setattr("pco.evaluation.experiments.training_targets",
+                        lambda c: _forward(1, 1) * len(c.data.val) / 2)  # quick: 1 m a pair
+    quick = load_config("quick")
+    assert held_out.drives(quick) == ["08", "09", "11", "12", "13", "14", "16", "17", "18"]
+    cfg = load_config("quick", {"data.held_out": ["12"]})
+    # the training pairs' mean, 1 m a pair: exact on 08 and 09, 1 m short on 12 (t_rel pools
+    # the three axes: 1 / sqrt(3)), the drives data.val first, then data.held_out
+    floor = held_out.mean_motion_scores(cfg)
+    assert floor["drives"] == {"08": 0.0, "09": 0.0, "12": 0.57735}
+    assert floor["t_rel_m"] == pytest.approx(3 ** -0.5 / 3) and floor["r_rel_deg"] == 0.0
+    assert floor["drives_r"] == {"08": 0.0, "09": 0.0, "12": 0.0}
+    assert floor["bias"]["12"] == {"first_m": -1.0, "first_pct": -50.0, "second_m": -1.0,
+                                   "second_pct": -50.0}
+    assert list(held_out.mean_motion_scores(cfg, ["30"])["drives"]) == ["30"]
+    # a model predicting half of each step, its head passed on
+    heads = []
+
+    def predict_sequence(model, c, name, s, head=None):
+        heads.append((model, c.name, name, head))
+        return DRIVES[s] / 2
+
+    monkeypatch.setattr("pco.evaluation.predictions.predict_sequence", predict_sequence)
+    half = held_out.model_scores(cfg, "weights", "deeppco", ["08", "30"], head=1)
+    assert heads == [("weights", "quick", "deeppco", 1)] * 2
+    # 08: 0.5 m short a pair: 0.5 / sqrt(3); 30: 0.5, 0.5, 1.5, 1.5 short: sqrt(1.25 / 3)
+    assert half["drives"] == {"08": 0.28868, "30": 0.6455}
+    assert half["t_rel_m"] == pytest.approx((0.5 / 3 ** 0.5 + (1.25 / 3) ** 0.5) / 2)
+    assert half["bias"]["30"] == {"first_m": -0.5, "first_pct": -50.0, "second_m": -1.5,
+                                  "second_pct": -50.0}
+    # the summary rounds each drive's numbers, not the means; a drive without a bias, no bias
+    each = {"08": {"t_rel_m": 0.123456789, "r_rel_deg": 0.987654321,
+                   "bias": {"first_pct": 1.234567, "second_pct": -2.0}},
+            "12": {"t_rel_m": 0.3, "r_rel_deg": 0.5, "bias": {"first_pct": 0.0, "second_pct": 0.0}}}
+    out = held_out.summary(each)
+    assert out["drives"] == {"08": 0.12346, "12": 0.3} and out["drives_r"]["08"] == 0.98765
+    assert out["bias"]["08"] == {"first_pct": 1.23457, "second_pct": -2.0}
+    assert out["t_rel_m"] == pytest.approx((0.123456789 + 0.3) / 2)
+    assert out["r_rel_deg"] == pytest.approx((0.987654321 + 0.5) / 2)
+    del each["12"]["bias"]
+    assert "bias" not in held_out.summary(each)
+
+
+def test_a_run_is_scored_per_head_per_drive_set_and_cached_apart(tmp_path, monkeypatch):
+    """evaluate_held_out: a sub-network's name on a DeepPCO run scores that head into its own
+    cache file, a run trained alone its whole output; the unseen drives apart; a cache for
+    other drives, or without the bias or the r_rel per drive, is scored again."""
+    import json
+
+    from pco.config import load_config
+    from pco.studies import held_out
+
+    monkeypatch.setattr("pco.evaluation.experiments.relative_targets",
+                        lambda c, s: DRIVES[s] * len(c.data.val) / 2)  # quick: as they are
+    data_asked = []
+
+    def data_mtime(c, sequences):
+        data_asked.append((c.name, sequences))
+        return 0.0
+
+    monkeypatch.setattr("pco.evaluation.predictions.data_mtime", data_mtime)
+    asked = []
+
+    def run_prediction(c, run_dir, trained, s, head):
+        assert c.name == "quick" and run_dir.parent == tmp_path
+        asked.append((trained, s, head))
+        return DRIVES[s]
+
+    monkeypatch.setattr("pco.evaluation.predictions.run_prediction", run_prediction)
+
+    def run_folder(name, meta):
+        run = tmp_path / name
+        run.mkdir()
+        (run / "run.json").write_text(json.dumps(meta))
+        (run / "best.pt").write_bytes(b"")
+        os.utime(run / "best.pt", (1000, 1000))
+        return run
+
+    cfg = load_config("quick", {"data.held_out": ["12"], "data.unseen": ["30"]})
+    joint = run_folder("deeppco", {"model": "deeppco"})
+    scores = held_out.evaluate_held_out(cfg, "flownet_subnet", joint)
+    assert asked == [("deeppco", s, 1) for s in ("08", "09", "12")]  # the FlowNet head
+    assert scores["t_rel_m"] == 0.0 and list(scores["drives"]) == ["08", "09", "12"]
+    assert json.loads((joint / "eval-held_out-flownet_subnet.json").read_text()) == scores
+    assert data_asked == [("quick", ["08", "09", "12"])]  # the scans of the drives scored
+    asked.clear()
+    os.utime(joint / "eval-held_out-flownet_subnet.json", (1000, 1000))  # as old as the weights
+    assert held_out.evaluate_held_out(cfg, "flownet_subnet", joint) == scores and not asked
+    unseen = held_out.evaluate_held_out(cfg, "deeppco", joint, key=held_out.UNSEEN)
+    assert asked == [("deeppco", "30", None)] and list(unseen["drives"]) == ["30"]
+    assert (joint / "eval-unseen.json").is_file()
+    asked.clear()
+    fewer = load_config("quick", {"data.held_out": []})  # the cache holds 12 too: not these
+    assert list(held_out.evaluate_held_out(fewer, "flownet_subnet", joint)["drives"]) == ["08", "09"]
+    assert asked == [("deeppco", "08", 1), ("deeppco", "09", 1)]
+    for missing in ("bias", "drives_r", "drives"):  # written by an older pco
+        cached = joint / "eval-held_out-flownet_subnet.json"
+        cached.write_text(json.dumps({k: v for k, v in scores.items() if k != missing}))
+        asked.clear()
+        assert held_out.evaluate_held_out(cfg, "flownet_subnet", joint) == scores and asked
+    alone = run_folder("alone", {"model": "translation_subnet"})
+    asked.clear()
+    held_out.evaluate_held_out(cfg, "translation_subnet", alone)
+    assert asked == [("translation_subnet", s, None) for s in ("08", "09", "12")]
+    assert (alone / "eval-held_out.json").is_file()
+    unnamed = run_folder("unnamed", {})  # a run.json without its model: the name asked
+    asked.clear()
+    held_out.evaluate_held_out(cfg, "two_stream", unnamed)
+    assert asked[0] == ("two_stream", "08", None)
+
+
 def test_table_iii_is_the_single_branch_seeds_against_table_iis_runs(results, home,
                                                                     monkeypatch):
     from pco.evaluation import experiments as ex

@@ -741,3 +741,239 @@ def test_validating_on_a_test_drive_is_refused_before_any_data_is_built(monkeypa
     clean = Split(train=[("00", 0, 8)], val=[("00", 8, 10)])  # the tail of a training drive
     sets = training_data.training_sets(cfg, FAST, ["00"], split=clean)
     assert len(sets.train) == 32 and len(sets.val) == 2  # tiny reverses and mirrors: 8 x 4
+
+
+def test_a_grid_parses_to_settings_each_checked_before_any_training():
+    from pco.config import ConfigError
+    from pco.studies import crossval
+
+    assert [crossval.parse_value(v) for v in ("5e-4", "8", "1.5", "true", "[0.9,0.99]", "cosine")] == [
+        5e-4, 8, 1.5, True, [0.9, 0.99], "cosine"]
+    assert type(crossval.parse_value("8")) is int and type(crossval.parse_value("8.0")) is float
+    assert crossval.parse_grid(["lr=1e-4,5e-4", "model.width=0.5,1"]) == {
+        "train.lr": [1e-4, 5e-4], "model.width": [0.5, 1]}  # a bare name is a train setting
+    for bad in ("lr", "lr="):
+        with pytest.raises(ConfigError, match=f"--grid '{bad}': expected NAME=V1,V2"):
+            crossval.parse_grid([bad])
+    with pytest.raises(ConfigError, match=r"'nosuch' is not a train setting \(known: amp, "
+                                          r"batch_size, betas, .*, yaw_aug\)$"):
+        crossval.parse_grid(["nosuch=1,2"])
+    assert crossval.settings({"a": [1, 2], "b": [3]}) == [{"a": 1, "b": 3}, {"a": 2, "b": 3}]
+    assert crossval.settings({}) == [{}]  # the profile as it is
+    cfg = load_config("tiny")
+    out = crossval.with_overrides(cfg, {"train.lr": 0.01})
+    assert out.train.lr == 0.01 and cfg.train.lr != 0.01  # a copy
+    with pytest.raises(ConfigError, match="train.lr must be positive"):
+        crossval.with_overrides(cfg, {"train.lr": -1.0})
+    with pytest.raises(ConfigError, match="^override.train: unknown setting 'nosuch'"):
+        crossval.with_overrides(cfg, {"train.nosuch": 1})
+    quick = load_config("quick")
+    with pytest.raises(ConfigError, match=(
+            r"^train.batch_size, train.lr: profile 'quick' gives deeppco its own batch_size in its "
+            r"recipe \(16\), which every run applies last; vary recipes.deeppco.batch_size "
+            r"instead$")):
+        crossval.refuse_shadowed(quick, "deeppco", ["train.lr", "train.batch_size", "model.width"])
+    crossval.refuse_shadowed(quick, "deeppco", ["model.width", "train.k"])  # not in the recipe
+    with pytest.raises(ConfigError, match="gives deeppco_augmented its own corruption_aug"):
+        crossval.refuse_shadowed(load_config("tiny"), "deeppco_augmented", ["train.corruption_aug"])
+
+
+def test_cross_validation_scores_every_setting_on_every_fold_and_keeps_the_lowest_mean(
+        monkeypatch, tmp_path, capsys):
+    """cross_validate with fit stubbed (a hand-made best validation loss per setting and
+    fold): the data it prepares, the folds it trains, cv.jsonl, the summary and the winner."""
+    from types import SimpleNamespace
+
+    from pco.config import ConfigError
+    from pco.studies import crossval
+
+    loss = {(1e-4, 0): 0.5, (1e-4, 1): 0.3, (5e-4, 0): 0.2, (5e-4, 1): 0.4}
+    seen, asked = [], []
+
+    def fake_fit(cfg, model_name, run_dir, split, window, checkpoints, verbose, **kwargs):
+        fold = 0 if split.val == [("00", 0, 10)] else 1  # tiny's one drive: two blocks
+        seen.append((model_name, cfg.train.lr, fold, run_dir.relative_to(tmp_path).parts[1],
+                     window, checkpoints, verbose, kwargs))
+        return SimpleNamespace(best_val=loss[cfg.train.lr, fold], best_epoch=fold + 1)
+
+    monkeypatch.setattr("pco.training.train.fit", fake_fit)
+    monkeypatch.setattr("pco.training.distributed.setup", lambda device: asked.append(device))
+    monkeypatch.setattr("pco.training.training_data.prepare_data",
+                        lambda c, model, sequences, progress: asked.append(
+                            (c.name, model, sequences, progress)))
+
+    def sample_counts(c, model, sequences, window):
+        asked.append((c.name, model, sequences, window))
+        return {"00": 20}
+
+    monkeypatch.setattr("pco.training.training_data.sample_counts", sample_counts)
+    out = crossval.cross_validate(load_config("tiny"), "deepvo", 2, {"train.lr": [1e-4, 5e-4]},
+                                  runs_dir=tmp_path, window=3, device="cpu", progress=False)
+    assert asked == ["cpu", ("tiny", "deepvo", ["00"], False), ("tiny", "deepvo", ["00"], 3)]
+    options = {"device": "cpu", "progress": False}  # passed on to fit, the window apart
+    assert seen == [("deepvo", 1e-4, 0, "setting0-fold0", 3, False, False, options),
+                    ("deepvo", 1e-4, 1, "setting0-fold1", 3, False, False, options),
+                    ("deepvo", 5e-4, 0, "setting1-fold0", 3, False, False, options),
+                    ("deepvo", 5e-4, 1, "setting1-fold1", 3, False, False, options)]
+    assert out["dir"].parent == tmp_path and out["dir"].name.endswith("-deepvo-cv2")
+    assert load_config(out["dir"] / "config.yaml").train.lr == load_config("tiny").train.lr
+    first, second = out["results"]
+    assert first == {"setting": {"train.lr": 1e-4}, "mean": pytest.approx(0.4),
+                     "std": pytest.approx(0.1), "folds": [0.5, 0.3]}
+    assert second["mean"] == pytest.approx(0.3) and out["best"] is second
+    lines = [json.loads(x) for x in (out["dir"] / "cv.jsonl").read_text().splitlines()]
+    assert lines[0] == {"setting": {"train.lr": 1e-4}, "fold": 0, "val_loss": 0.5,
+                        "best_epoch": 1, "val_sequences": ["00"]}
+    assert [list(x) for x in lines] == [["setting", "fold", "val_loss", "best_epoch",
+                                         "val_sequences"]] * 2 + [["summary"]] + [
+        ["setting", "fold", "val_loss", "best_epoch", "val_sequences"]] * 2 + [["summary"], ["best"]]
+    assert lines[-1]["best"]["setting"] == {"train.lr": 5e-4}
+    printed = capsys.readouterr().out.splitlines()
+    assert printed[:4] == [f"setting {{'train.lr': {lr}}} fold {i}/2: val {v:.4f}"
+                           for lr, i, v in ((0.0001, 1, 0.5), (0.0001, 2, 0.3),
+                                            (0.0005, 1, 0.2), (0.0005, 2, 0.4))]
+    assert printed[5] == f"2-fold cross-validation of deepvo ({out['dir'] / 'cv.jsonl'}):"
+    assert printed[6:] == [f"  {json.dumps({'train.lr': 1e-4}):<40} val 0.4000 +- 0.1000",
+                           f"  {json.dumps({'train.lr': 5e-4}):<40} val 0.3000 +- 0.1000  <- best"]
+    crossval.cross_validate(load_config("tiny"), FAST, 2, runs_dir=tmp_path)  # the profile alone
+    assert seen[-1][1] == load_config("tiny").train.lr and seen[-1][4] == 1  # a pair model
+    printed = capsys.readouterr().out.splitlines()
+    assert printed[0] == "setting profile fold 1/2: val 0.5000"
+    assert printed[-1] == f"  {'profile':<40} val 0.4000 +- 0.1000  <- best"
+    seen.clear()
+    with pytest.raises(ConfigError, match="vary recipes.deeppco.lr instead"):
+        crossval.cross_validate(load_config("quick"), "deeppco", 2, {"train.lr": [1e-4]},
+                                runs_dir=tmp_path)
+    assert seen == []  # refused before any training
+
+
+def test_a_comparison_trains_each_setting_and_seed_and_tables_their_means(monkeypatch, tmp_path,
+                                                                        capsys):
+    """compare_on_validation over two settings and two seeds (fit stubbed): each run's seed
+    and folder, the mean over the seeds, the winner and compare.md's table."""
+    from types import SimpleNamespace
+
+    from pco.config import ConfigError
+    from pco.studies import crossval
+
+    scores = {(1e-4, 0): (0.2, 0.5), (1e-4, 1): (0.4, 0.7), (5e-4, 0): (0.1, 0.9),
+              (5e-4, 1): (0.2, 0.9)}
+    seen = []
+
+    def fake_fit(cfg, model_name, run_dir, checkpoints, verbose, **kwargs):
+        t, r = scores[cfg.train.lr, cfg.train.seed]
+        seen.append((model_name, run_dir.name, checkpoints, verbose, kwargs, cfg.train.k))
+        return SimpleNamespace(history=[{"val_t_rmse_m": t * 3 ** 0.5,
+                                         "val_r_rmse_deg": r * 3 ** 0.5}], best_epoch=1, model=None)
+
+    monkeypatch.setattr("pco.training.train.fit", fake_fit)
+    monkeypatch.setattr(crossval, "_floor", lambda cfg, drives=(): 1.0)
+    out = crossval.compare_on_validation(load_config("tiny"), FAST,
+                                         {"train.lr": [1e-4, 5e-4], "train.k": [50.0]}, [0, 1],
+                                         runs_dir=tmp_path, device="cpu")
+    assert seen == [(FAST, f"setting{s}-seed{seed}", False, False, {"device": "cpu"}, 50.0)
+                    for s in (0, 1) for seed in (0, 1)]
+    assert out["dir"].parent == tmp_path and out["dir"].name.endswith(f"-{FAST}-compare")
+    assert load_config(out["dir"] / "config.yaml").name == "tiny"
+    assert [(r["setting"]["train.lr"], r["seed"]) for r in out["results"]] == [
+        (1e-4, 0), (1e-4, 1), (5e-4, 0), (5e-4, 1)]
+    low, high = out["summary"]
+    assert (low["runs"], low["t_rel_m"], low["r_rel_deg"]) == (2, pytest.approx(0.3),
+                                                               pytest.approx(0.6))
+    assert out["best"] is high and high["t_rel_m"] == pytest.approx(0.15)
+    assert (out["dir"] / "compare.md").read_text().splitlines() == [
+        f"# {FAST} on the validation tails of profile `tiny`", "",
+        "t_rel at each run's best epoch (picked on the tails), pooled over the validation pairs; "
+        "the mean-motion predictor (the training pairs' mean) scores 1.0000 m there.", "",
+        "| setting | seed 0: t_rel (m) | seed 1: t_rel (m) | mean t_rel (m) | mean r_rel (deg) |",
+        "|:--|--:|--:|--:|--:|",
+        "| train.lr=0.0001, train.k=50.0 | 0.2000 | 0.4000 | 0.3000 | 0.6000 |",
+        "| train.lr=0.0005, train.k=50.0 (best) | 0.1000 | 0.2000 | 0.1500 | 0.9000 |"]
+    printed = capsys.readouterr().out
+    assert printed.startswith('{"train.lr": 0.0001, "train.k": 50.0} seed 0: validation t_rel '
+                              "0.2000 m, r_rel 0.5000 deg (epoch 1)\n")
+    assert printed.endswith("\n\n" + (out["dir"] / "compare.md").read_text()
+                            + f"\n(written to {out['dir'] / 'compare.md'})\n")
+    lines = [json.loads(x) for x in (out["dir"] / "cv.jsonl").read_text().splitlines()]
+    assert lines[:4] == out["results"] and lines[0]["t_rel_m"] == pytest.approx(0.2)
+    assert lines[4:] == [{"best": {"setting": {"train.lr": 5e-4, "train.k": 50.0}, "runs": 2,
+                                   "t_rel_m": pytest.approx(0.15),
+                                   "r_rel_deg": pytest.approx(0.9)}}]
+    with pytest.raises(ConfigError, match="comparing on validation needs data.val"):
+        crossval.compare_on_validation(load_config("tiny", {"train.val_fraction": 0.0}), FAST,
+                                       {}, [0], runs_dir=tmp_path)
+
+
+def test_a_comparison_is_scored_on_the_profiles_held_out_drives_against_their_floor(monkeypatch):
+    from pco.config import ConfigError
+    from pco.studies import crossval
+
+    quick = load_config("quick", {"data.unseen": ["30"]})
+    same, drives = crossval._scored_drives(quick, [])
+    assert same is quick and drives == [*quick.data.val, *quick.held_out, "30"]
+    alone = load_config("quick", {"data.unseen": []})
+    assert crossval._scored_drives(alone, [])[1] == [*quick.data.val, *quick.held_out]
+    tiny = load_config("tiny")
+    assert crossval._scored_drives(tiny, []) == (tiny, [])  # nothing held out: the tails
+    whole = load_config("tiny", {"data.sequences": ["00", "01", "04", "10"], "data.val": ["01"]})
+    assert crossval._scored_drives(whole, [])[1] == []  # data.val alone: pooled, as fit picks
+    with pytest.raises(ConfigError, match="--also-on 01: scores whole drives beside data.val, "
+                                          "which is empty"):
+        crossval._scored_drives(tiny, ["1"])
+    cfg = load_config("tiny", {"data.sequences": ["00", "01", "04", "10"], "data.val": ["01"]})
+    with pytest.raises(ConfigError, match="--also-on 00, 04: a drive trained on or a test"):
+        crossval._scored_drives(cfg, ["04", "00", "02"])
+    more, drives = crossval._scored_drives(cfg, ["2", "01"])  # "2" is drive 02; 01 once
+    assert drives == ["01", "02"] and more.data.sequences == ["00", "01", "04", "10", "02"]
+    monkeypatch.setattr("pco.studies.held_out.mean_motion_scores",
+                        lambda c, d: {"t_rel_m": float(len(d)) + len(c.data.val)})
+    monkeypatch.setattr("pco.evaluation.experiments.mean_motion_validation",
+                        lambda c: {"t_rel_m": 0.5 * len(c.data.val)})
+    assert crossval._floor(cfg, ["01", "02"]) == 3.0 and crossval._floor(cfg) == 0.5
+
+
+def test_a_comparison_on_the_profiles_held_out_drives_scores_each_runs_weights_there(
+        monkeypatch, tmp_path, capsys):
+    """With data.held_out and data.unseen, each run's best weights are scored on every drive
+    whole (model_scores stubbed), and compare.md splits the training styles from the unseen."""
+    from types import SimpleNamespace
+
+    from pco.studies import crossval
+
+    cfg = load_config("quick", {"data.held_out": ["11"], "data.unseen": ["30"]})
+    monkeypatch.setattr("pco.training.train.fit", lambda *a, **k: SimpleNamespace(
+        history=[{"val_t_rmse_m": 3 ** 0.5, "val_r_rmse_deg": 3 ** 0.5}], best_epoch=1,
+        model="weights"))
+    asked = []
+
+    def model_scores(run_cfg, model, name, drives):
+        asked.append((run_cfg.train.seed, model, name, drives))
+        return {"t_rel_m": 0.25, "r_rel_deg": 0.5,
+                "drives": {"08": 0.1, "09": 0.2, "11": 0.3, "30": 0.4},
+                "bias": {"30": {"first_pct": 5.0, "second_pct": -5.4}}}
+
+    monkeypatch.setattr("pco.studies.held_out.model_scores", model_scores)
+    monkeypatch.setattr("pco.studies.held_out.mean_motion_scores", lambda c, drives: {
+        "t_rel_m": 0.8, "drives": {"08": 0.2, "09": 0.2, "11": 0.2, "30": 0.5 * len(c.unseen)}})
+    out = crossval.compare_on_validation(cfg, FAST, {}, [3], runs_dir=tmp_path)
+    assert asked == [(3, "weights", FAST, ["08", "09", "11", "30"])]
+    (line,) = out["results"]
+    assert line["t_rel_m"] == 0.25 and line["drives"]["11"] == 0.3  # the drives', not the tails'
+    assert out["summary"][0]["t_rel_m"] == 0.25
+    # training styles 0.2 against 0.2; unseen 0.4 against 0.5; biases 5 and -5.4: mean 5.2,
+    # one within 5 (5 itself is within)
+    assert (out["dir"] / "compare.md").read_text().splitlines() == [
+        f"# {FAST} on held-out drives 08, 09, 11, 30 of profile `quick`", "",
+        "t_rel at each run's best epoch (picked on 08, 09), the mean over the drives of each "
+        "drive's own; the mean-motion predictor (the training pairs' mean) scores 0.8000 m there.",
+        "", "| setting | seed 3: t_rel (m) | mean t_rel (m) | mean r_rel (deg) |", "|:--|--:|--:|--:|",
+        "| profile (best) | 0.2500 | 0.2500 | 0.5000 |", "",
+        "The drives of the training styles and those of unseen styles apart (t_rel: the mean over "
+        "a group's drives of each drive's own, the mean over the seeds; bias: the mean predicted "
+        "forward step minus the true one, % of the true, per half of a drive):", "",
+        "| setting | training styles: t_rel (m) | vs mean motion (%) | unseen styles: t_rel (m) | "
+        "vs mean motion (%) | unseen: mean abs bias (%) | unseen halves within +-5 % |",
+        "|:--|--:|--:|--:|--:|--:|--:|",
+        "| profile | 0.2000 | +0.0 | 0.4000 | -20.0 | 5.2 | 1 of 2 |"]
+    assert capsys.readouterr().out.startswith(
+        "profile seed 3: 4 held-out drives t_rel 0.2500 m, r_rel 0.5000 deg (epoch 1)\n")
