@@ -13,6 +13,11 @@ from dataclasses import dataclass, field
 FIRST_DRAWN = 30
 
 
+def kitti_ids(sequences: list[str]) -> list[str]:
+    """Those of ``sequences`` real KITTI has ground truth for (00-10)."""
+    return [s for s in sequences if not (s.isdigit() and int(s) > 10)]
+
+
 @dataclass
 class DataConfig:
     sequences: list[str] = field(default_factory=lambda: [f"{i:02d}" for i in range(11)])
@@ -32,6 +37,9 @@ class DataConfig:
     # [low, high] m/frame: the training drives' cruise speeds drawn from this band, not from
     # their style's, so that the look of a street does not tell its speed ([]: the style's)
     train_speeds: list[float] = field(default_factory=list)
+    # keep only the encoded caches of the drives whose scans KISS-ICP and the notebooks never
+    # read (pco.data.pruned): a reproduction removes those scans once everything is written
+    cache_only: bool = False
     frames: int = 200  # frames per synthetic sequence (real KITTI: all of them)
     kitti_root: str | None = None  # real KITTI (PCO_KITTI_ROOT); None -> synthetic
     synthetic_root: str | None = None  # None -> <project>/data/synthetic-<profile>

@@ -16,6 +16,7 @@ place that converts: ``T_velo = inv(Tr) @ T_cam @ Tr`` and back.
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
@@ -26,6 +27,11 @@ from pco.config.profile import relative_path
 
 class KittiError(ValueError):
     """A KITTI file or folder is missing or malformed; the message names it."""
+
+
+#: in a sequence's velodyne/: its scans were removed once encoded (``pco.data.pruned``); it
+#: records how many there were and the identity their caches were keyed by
+PRUNED = ".pco-pruned.json"
 
 
 def read_scan(path: str | os.PathLike) -> np.ndarray:
@@ -152,13 +158,29 @@ def _atomic_write(path: Path, data: bytes) -> None:
     os.replace(tmp, path)
 
 
+def _read_pruned(path: Path) -> dict | None:
+    """A pruned sequence's record (``PRUNED``), None where its scans are there."""
+    if not path.is_file():
+        return None
+    try:
+        record = json.loads(path.read_text())
+        if int(record["scans"]) < 1 or not isinstance(record["identity"], dict):
+            raise ValueError("no scan count or identity")
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise KittiError(f"{path}: not a record of removed scans ({exc}); delete it and "
+                         "simulate the sequence again") from None
+    return record
+
+
 class KittiOdometry:
     """One sequence of a KITTI-layout dataset (real or simulated).
 
     ``len(seq)`` scans; ``seq[i]`` -> (N, 4) float32 points; ``seq.poses`` ->
     (len, 4, 4) Velodyne-frame poses (``None`` for sequences 11-21, which have
     no ground truth); ``seq.calib``; ``seq.times`` (s). ``frames`` selects a
-    subset (a slice, a range or a list of scan indices).
+    subset (a slice, a range or a list of scan indices). ``seq.pruned``: the record of a
+    sequence whose scans were removed once encoded (``pco.data.pruned``; its poses, times and
+    calibration stay, reading a scan raises KittiError), else None.
     """
 
     def __init__(self, root: str | os.PathLike, sequence: str | int, frames=None):
@@ -176,7 +198,11 @@ class KittiOdometry:
         velodyne = self.path / "velodyne"
         if not velodyne.is_dir():
             raise KittiError(f"sequence {self.sequence}: no folder {velodyne}")
-        all_files = sorted(velodyne.glob("*.bin"))
+        self.pruned = _read_pruned(velodyne / PRUNED)
+        if self.pruned is not None:  # the scans' names, for their count; reading one says why not
+            all_files = [velodyne / f"{i:06d}.bin" for i in range(self.pruned["scans"])]
+        else:
+            all_files = sorted(velodyne.glob("*.bin"))
         if not all_files:
             raise KittiError(f"sequence {self.sequence}: {velodyne} holds no .bin scans")
         index = np.arange(len(all_files))
@@ -212,6 +238,10 @@ class KittiOdometry:
         return len(self.files)
 
     def __getitem__(self, i: int) -> np.ndarray:
+        if self.pruned is not None:
+            raise KittiError(f"sequence {self.sequence}: its scans were removed once encoded "
+                             f"({self.path / 'velodyne' / PRUNED}; data.cache_only); "
+                             "pco.data.restore_scans(cfg, sequence) writes them again")
         return read_scan(self.files[i])
 
     def __iter__(self):

@@ -46,8 +46,8 @@ from scipy.spatial.transform import Rotation
 from pco.config.data import SensorConfig
 from pco.config.progress import show_progress
 from pco.data import styles
-from pco.data.kitti import (camera_to_velodyne, read_poses, velodyne_to_camera, write_calib,
-                            write_poses, write_scan)
+from pco.data.kitti import (PRUNED, camera_to_velodyne, read_poses, velodyne_to_camera,
+                            write_calib, write_poses, write_scan)
 from pco.data.lidar import DriveStyle, Lidar, procedural_drive
 from pco.data.scene import Road, Street, build_world, road_under
 from pco.data.seeds import sequence_key
@@ -230,12 +230,13 @@ def _read_json(path: Path) -> dict:
 
 
 def _complete(root: Path, job: dict) -> bool:
-    """A sequence is done when its manifest (written last) matches and its files are there."""
+    """Done when its manifest (written last) matches and its files (or ``PRUNED``) are there."""
     folder = root / "sequences" / job["sequence"]
     if _read_json(folder / MANIFEST).get("params") != _params(job):
         return False
     names = {f.name for f in (folder / "velodyne").glob("*.bin")}
-    return (names == {f"{i:06d}.bin" for i in range(job["frames"])}
+    pruned = _read_json(folder / "velodyne" / PRUNED).get("scans") == job["frames"]
+    return ((pruned or names == {f"{i:06d}.bin" for i in range(job["frames"])})
             and (root / "poses" / f"{job['sequence']}.txt").is_file()
             and (folder / "calib.txt").is_file() and (folder / "times.txt").is_file())
 
@@ -338,7 +339,7 @@ def _write_sequence(job: dict, report) -> None:
     resume = params in marks
     velodyne.mkdir(parents=True, exist_ok=True)
     _write_text(partial, json.dumps({"params": params}, indent=1))
-    for stale in [manifest, poses_out, *velodyne.glob(".*.tmp*")]:
+    for stale in [manifest, poses_out, velodyne / PRUNED, *velodyne.glob(".*.tmp*")]:
         stale.unlink(missing_ok=True)
     for scan in scans:  # other parameters, or past the requested count: not ours to keep
         if not resume or not scan.stem.isdigit() or int(scan.stem) >= frames:

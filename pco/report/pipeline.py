@@ -110,6 +110,7 @@ def reproduce(profile: str | None = None, kitti_root: str | None = None, fresh: 
         report = write_report(cfg, out, tables, step.elapsed() / 60, device_name, beyond,
                               flownet_starts(cfg, run_dirs), reused)
         link_latest(out)
+        keep_caches_only(cfg)
     print(f"\nresults: {out} (also {results_root / 'latest'})\nreport:  {report}", flush=True)
     if publish_to:
         print(f"published: {publish(out, Path(publish_to))} and the README's results block",
@@ -162,6 +163,16 @@ def build_caches(cfg) -> None:
 
     for encoding in sorted(set(ENCODING.values())):
         build_cache(cfg, encoding, cfg.drives, progress=True)
+
+
+def keep_caches_only(cfg) -> None:
+    """Under ``data.cache_only``, once everything is written: the scans of the drives that
+    only their caches are read from removed (``pco.data.pruned``)."""
+    from pco.data import cache_only_drives, prune_scans
+
+    if (pruned := cache_only_drives(cfg)) and (freed := prune_scans(cfg, pruned)):
+        print(f"      data.cache_only: the scans of {', '.join(pruned)} removed, their caches "
+              f"kept ({freed / 2**30:.1f} GB)", flush=True)
 
 
 def _seeded(cfg, seed: int):

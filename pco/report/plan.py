@@ -88,6 +88,7 @@ class Plan:
     scans_to_simulate: int = 0
     other: dict[str, float] = field(default_factory=dict)  # step -> seconds (other_seconds)
     frames: dict[str, int] = field(default_factory=dict)  # sequence -> scans (frame_counts)
+    freed: int = 0  # bytes of scans removed again once encoded (data.cache_only)
 
     @property
     def seconds(self) -> float:
@@ -143,7 +144,9 @@ class Plan:
         lines += [f"device: {self.device}",
                   f"disk: {_size(self.bytes)} to write ("
                   + ", ".join(f"{k} {_size(v)}" for k, v in self.disk.items())
-                  + f"), {_size(self.free)} free at {self.where}",
+                  + f"), {_size(self.free)} free at {self.where}"
+                  + (f"; {_size(self.freed)} of scans removed again once encoded "
+                     "(data.cache_only)" if self.freed else ""),
                   "", f"{'training':<24}{'seed':>5}{'epochs':>7}{'samples':>9}{'precision':>10}"
                   f"{'samples/s':>10}{'min':>9}  {'FlowNetS':<11}status"]
         for t in self.trainings:
@@ -279,6 +282,25 @@ def disk_estimate(cfg: Config, frames: dict[str, int], trainings: list[Training]
              "results": RESULTS_BYTES}, int(headroom))
 
 
+def freed_estimate(cfg: Config, frames: dict[str, int]) -> int:
+    """Bytes of scans ``data.cache_only`` removes once encoded: those on disk of its drives
+    not pruned yet (counted), and those still to simulate (estimated as ``disk_estimate``)."""
+    from pco.data import KittiError, KittiOdometry, cache_only_drives
+
+    s = cfg.sensor
+    scan = s.beams * s.azimuth_steps * RETURN_FRACTION * POINT_BYTES
+    freed = 0
+    for seq in cache_only_drives(cfg):
+        try:
+            kitti = KittiOdometry(cfg.data_root, seq)
+        except KittiError:  # not simulated yet
+            freed += cfg.data.frames * scan
+            continue
+        if kitti.pruned is None:
+            freed += sum(f.stat().st_size for f in kitti.files)
+    return int(freed)
+
+
 def icp_frames(cfg: Config, frames: dict[str, int], trainings: list[Training]
                ) -> tuple[int, int]:
     """(frames KISS-ICP registers from its own guess, from DeepPCO's) still to run: the
@@ -381,4 +403,5 @@ def make_plan(cfg: Config, device, device_name: str | None = None, fresh: bool =
     disk, headroom = disk_estimate(cfg, frames, trainings)
     free, where = free_space(work_root())
     return Plan(cfg, device_name or str(device), trainings, disk, headroom, free, where,
-                missing, other_seconds(cfg, frames, trainings), frames)
+                missing, other_seconds(cfg, frames, trainings), frames,
+                freed_estimate(cfg, frames))

@@ -11,8 +11,10 @@ and the Velodyne-frame poses::
     cache/04-panoramic.latest.json         which key was built last (for PairDataset(dir))
 
 ``<key>`` hashes the encoding parameters and the identity of the source (root
-path, scan count and bytes, newest scan and poses mtimes): a changed parameter
-or regenerated data never reuses a stale file. Conversion writes a hidden
+path, scan count and bytes, newest scan and poses mtimes: ``pco.data.source_identity``):
+a changed parameter or regenerated data never reuses a stale file. A drive whose scans
+were removed once encoded (``data.cache_only``) keeps its key, and gets its scans back
+before a cache it lacks is built. Conversion writes a hidden
 ``.partial.npy`` chunk by chunk from a process pool, records finished chunks in
 a ``.progress.json``, and renames the file into place only when every chunk is
 done: an interrupted run resumes from its last finished chunk and nothing half
@@ -35,6 +37,7 @@ import torch
 from pco.config.profile import Config, parse_sequences
 from pco.config.progress import show_progress
 from pco.data.kitti import KittiOdometry
+from pco.data.pruned import restore_scans, source_identity
 from pco.data.seeds import sequence_key
 from pco.encodings import ENCODINGS, encode, output_spec
 from pco.geometry import inverse, to_6dof
@@ -52,19 +55,6 @@ def _json_write(path: Path, obj) -> None:
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
     tmp.write_text(json.dumps(obj, indent=1))
     os.replace(tmp, path)
-
-
-def source_identity(root: Path, sequence: str) -> dict:
-    """What identifies the scans and poses of a sequence without reading them."""
-    seq = KittiOdometry(root, sequence)
-    stats = [f.stat() for f in seq.files]
-    poses = Path(root) / "poses" / f"{seq.sequence}.txt"
-    calib = seq.path / "calib.txt"
-    return {"root": str(Path(root).resolve()), "sequence": seq.sequence, "scans": len(stats),
-            "bytes": sum(s.st_size for s in stats),
-            "newest_scan_ns": max(s.st_mtime_ns for s in stats),
-            "poses": [poses.stat().st_size, poses.stat().st_mtime_ns] if poses.is_file() else None,
-            "calib": [calib.stat().st_size, calib.stat().st_mtime_ns]}
 
 
 def cache_params(cfg, encoding: str) -> dict:
@@ -131,14 +121,20 @@ def build_cache(cfg: Config, encoding: str = "panoramic", sequences=None, *, wor
     out = {}
     for sequence in sequences or cfg.drives:
         stem, ident = cache_stem(cfg, encoding, sequence, corruption)
+        if not _complete(cache_dir, stem) and restore_scans(cfg, sequence, progress):
+            stem, ident = cache_stem(cfg, encoding, sequence, corruption)  # keyed by the new scans
         final = cache_dir / f"{stem}.npy"
-        if not (final.is_file() and (cache_dir / f"{stem}.json").is_file()):
+        if not _complete(cache_dir, stem):
             _convert(cfg, encoding, ident, cache_dir, stem, workers, progress, chunk, corruption)
         if corruption is None:  # PairDataset(folder) reads the clean cache built last
             _json_write(cache_dir / f"{ident['source']['sequence']}-{encoding}.latest.json",
                         {"stem": stem})
         out[ident["source"]["sequence"]] = final
     return out
+
+
+def _complete(cache_dir: Path, stem: str) -> bool:
+    return (cache_dir / f"{stem}.npy").is_file() and (cache_dir / f"{stem}.json").is_file()
 
 
 def _convert(cfg, encoding, ident, cache_dir: Path, stem: str, workers, progress, chunk,
