@@ -237,6 +237,19 @@ def test_a_curve_made_before_a_new_setting_is_not_stale_until_that_setting_chang
     assert same == {**{k: True for k in same}, "training": False}
 
 
+def test_the_curve_depends_on_the_recipes_halving_share_not_on_its_epochs():
+    from pco.config.profile import load_config
+    from pco.studies.crossval import with_overrides
+
+    cfg = load_config("tiny")
+    at = lambda epochs, step: curve.identity(  # noqa: E731
+        with_overrides(cfg, {"train.epochs": epochs, "train.lr_step": step}))
+    assert all(curve.same_identity(at(6, 4), at(3, 2)).values()), "the same schedule"
+    assert curve.schedule(with_overrides(cfg, {"train.epochs": 6, "train.lr_step": 4}), 200) \
+        == curve.schedule(with_overrides(cfg, {"train.epochs": 3, "train.lr_step": 2}), 200)
+    assert not curve.same_identity(at(6, 4), at(6, 5))["training"], "halved later: another curve"
+
+
 def test_the_curves_schedule_is_what_fit_trains_though_quicks_recipe_sets_epochs():
     from pco.config.profile import for_model
 

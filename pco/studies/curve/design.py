@@ -120,12 +120,19 @@ def training_part(values: dict) -> dict:
     """The identity's training settings from a config dict, a saved identity's too: settings
     a newer pco added read at their defaults (``training_identity``), so that a curve made
     before them is not taken as stale while they are left at what it was made with."""
+    values = json.loads(json.dumps(values))
+    halved = (values.get("train") or {}).pop("halved_after", None)  # a saved identity's
     train = training_identity(values)
     train.pop("recipes"), train.pop("name")  # DeepPCO's recipe is merged into train already
     for key in ("synthetic_root", "kitti_root", "sequences", "train", "test", "val"):
         train["data"].pop(key, None)
     for key in ("seed", "seeds", "num_workers"):  # each run sets its seed
         train["train"].pop(key, None)
+    # the curve's epochs come from its steps (schedule): of the recipe's, only the share of
+    # epochs before the rate is halved reaches its runs
+    t = train["train"]
+    share = round(t.pop("lr_step") / t.pop("epochs"), 6)
+    t["halved_after"] = share if halved is None else halved
     return train
 
 
