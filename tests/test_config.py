@@ -357,11 +357,14 @@ def test_the_held_out_drives_are_generated_beside_kittis_and_only_where_they_exi
     cfg = load_config("quick")
     assert cfg.held_out == ["11", "12", "13", "14", "16", "17", "18"]
     assert cfg.unseen == [str(i) for i in range(30, 36)]  # drawn styles (pco.data.styles)
-    assert cfg.drives == [f"{i:02d}" for i in range(11)] + cfg.held_out + cfg.unseen
+    twice = ["22", "23", "24", "25", "27", "28", "29"]  # each training style's street again
+    assert cfg.drives == [f"{i:02d}" for i in range(11)] + twice + cfg.held_out + cfg.unseen
+    assert cfg.data.train == ["00", "01", "02", "03", "05", "06", "07"] + twice
     assert not set(cfg.held_out + cfg.unseen) & {*cfg.data.train, *cfg.data.val, *cfg.data.test}
     monkeypatch.setenv("PCO_KITTI_ROOT", "/nonexistent/kitti")  # no ground truth past 10
     real = load_config("quick", {"data.held_out": ["11", "10"], "data.test": ["04"]})
     assert real.held_out == ["10"] and real.drives == [f"{i:02d}" for i in range(11)]
+    assert real.data.train == ["00", "01", "02", "03", "05", "06", "07"]
     assert real.unseen == []  # the drawn styles are the synthetic world's alone
 
 

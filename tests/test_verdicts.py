@@ -124,9 +124,9 @@ def test_the_limits_line_gives_deeppcos_own_epochs_where_its_recipe_sets_them():
     from pco.config.profile import load_config
 
     cfg = load_config("quick").to_dict()
-    assert "and 6 epochs of DeepPCO against the paper's" in verdicts.limits(cfg)
+    assert "and 3 epochs of DeepPCO against the paper's" in verdicts.limits(cfg)
     cfg["recipes"].pop("deeppco")
-    assert "and 8 epochs of DeepPCO against" in verdicts.limits(cfg)
+    assert "and 4 epochs of DeepPCO against" in verdicts.limits(cfg)
     assert "synthetic drives of 200 scans" in verdicts.limits(cfg)
 
 

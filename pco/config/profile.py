@@ -25,7 +25,7 @@ from typing import Any
 
 import yaml
 
-from pco.config.data import FIRST_DRAWN, DataConfig, SensorConfig
+from pco.config.data import FIRST_DRAWN, DataConfig, SensorConfig, kitti_ids
 from pco.config.studies import FIT_CRITERIA, CurveConfig, PriorConfig, RobustnessConfig
 from pco.encodings.common import DEPTH_DTYPES
 
@@ -157,7 +157,7 @@ class Config:
     @property
     def held_out(self) -> list[str]:
         """``data.held_out``'s drives that this data has (real KITTI: those up to 10)."""
-        return [s for s in self.data.held_out if not self.uses_real_kitti or int(s) <= 10]
+        return kitti_ids(self.data.held_out) if self.uses_real_kitti else list(self.data.held_out)
 
     @property
     def unseen(self) -> list[str]:
@@ -172,11 +172,8 @@ class Config:
     @property
     def data_root(self) -> Path:
         """The KITTI-layout folder every stage reads (real or simulated)."""
-        if self.data.kitti_root:
-            return Path(self.data.kitti_root)
-        if self.data.synthetic_root:
-            return Path(self.data.synthetic_root)
-        return work_root() / "data" / f"synthetic-{self.name}"
+        root = self.data.kitti_root or self.data.synthetic_root
+        return Path(root) if root else work_root() / "data" / f"synthetic-{self.name}"
 
     @property
     def cache_dir(self) -> Path:
@@ -378,8 +375,8 @@ def training_identity(values: dict[str, Any]) -> dict[str, Any]:
     out = cfg.to_dict()
     for key in NOT_TRAINING:
         out.pop(key)
-    out["data"].pop("held_out")  # only scored on
-    out["data"].pop("unseen")
+    for key in ("held_out", "unseen", "cache_only"):  # only scored on; which scans stay on disk
+        out["data"].pop(key)
     return out
 
 
@@ -427,6 +424,9 @@ def load_config(profile: str | None = None, overrides: dict[str, Any] | None = N
         cfg.train.flownet_weights = weights
     if overrides:
         _merge(cfg, _unflatten(overrides), "override")
+    if cfg.uses_real_kitti:  # the synthetic world's drives past 10: KITTI has no poses there
+        d = cfg.data
+        d.sequences, d.train = kitti_ids(d.sequences), kitti_ids(d.train)
     _validate(cfg)
     return cfg
 

@@ -150,7 +150,18 @@ def table_ii_text(cfg) -> list[str]:
             "steps it would take alone. What couples them: both keep DeepPCO's best epoch, "
             "chosen on the combined prediction's validation loss"
             + f" ({epoch_choice(cfg) or 'none here: the last epoch'})"
-            + ", and on a GPU in float16 one gradient scaler serves both.", ""]
+            + ", and on a GPU in float16 one gradient scaler serves both." + nested_trunks(cfg), ""]
+
+
+def nested_trunks(cfg) -> str:
+    """Under ``model.translation: flownets_strided`` what Table II compares (docs/tables.md)."""
+    if cfg.model.translation != "flownets_strided":
+        return ""
+    return (" Here the Translation Sub-Network is FlowNetS's six stride-2 layers "
+            "(`model.translation: flownets_strided`) and the FlowNet sub-network, from scratch, is "
+            "the same encoder with four more stride-1 layers: the two trunks are nested, so "
+            "claim 2's rows say how two near-copies differ, not how the paper's two designs do "
+            "(no strided control is trained).")
 
 
 def write_report(cfg, out: Path, tables: dict, minutes: float, device: str,

@@ -5,16 +5,20 @@
 # nine held-out drives (08, 09 and the synthetic world's 11-14, 16-18: docs/recipe.md, "Nine
 # held-out drives") batch 16, 16x256 images and reversed pairs were kept (without them:
 # 0.154 m against 0.107 at the same steps), no dropout, 120 m depth, frame skips inside the training speeds,
-# fourteen training drives at the same steps (at twice and four times the steps and time:
-# 0.096 and 0.093 m), unrounded depth, scaled worlds and k = 10 or 1000 in Eq. (6) were not;
-# on the six drives of unseen styles (30-35, docs/recipe.md "Taking the street out of the
-# speed") widened training speeds, drawn-style training drives and scaled worlds were not;
+# unrounded depth, scaled worlds and k = 10 or 1000 in Eq. (6) were not; on the six drives of
+# unseen styles (30-35, docs/recipe.md "Taking the street out of the speed") fourteen training
+# drives at the same steps were kept (0.144 m against 0.168 there, level on the nine), and
+# widened training speeds, drawn-style training drives, scaled worlds, frame skips and no head
+# dropout were not;
 # the baselines' per-model recipes below are kept on the held-out drives 08 and 09, all but
 # PointGrid's, still provisional (docs/recipe.md, "The baselines' recipes").
 name: quick
 data:
-  sequences: ["00", "01", "02", "03", "04", "05", "06", "07", "08", "09", "10"]
-  train: ["00", "01", "02", "03", "05", "06", "07"]
+  sequences: ["00", "01", "02", "03", "04", "05", "06", "07", "08", "09", "10",
+              "22", "23", "24", "25", "27", "28", "29"]
+  # KITTI's seven training styles (00-03, 05-07) twice: each fixed style's street again (22-25,
+  # 27-29, id % 11), so that no one street's look tells a style's speed (docs/recipe.md)
+  train: ["00", "01", "02", "03", "05", "06", "07", "22", "23", "24", "25", "27", "28", "29"]
   # held out whole from every training: they pick each run's best epoch and DeepPCO's
   # recipe, on streets and speeds no network has seen (08 slow, 09 fast; docs/recipe.md,
   # "Where a choice is judged"); the tails share the training drives' streets and cannot
@@ -28,6 +32,7 @@ data:
   # (pco.data.styles, ranges from KITTI's training drives): on them no look a network knows
   # tells the speed, so they show whether it measures the motion (docs/recipe.md)
   unseen: ["30", "31", "32", "33", "34", "35"]
+  cache_only: true                  # scans only KISS-ICP's drives keep, once all is written
   frames: 200                       # per synthetic sequence
 sensor:
   azimuth_steps: 1024               # ~60k returns: four per pixel of a 16x256 image
@@ -50,10 +55,12 @@ model:
   # on every seed: 0.122 against 0.107 m, seeds 0-2
   translation: flownets_strided
 train:
-  epochs: 8                         # the baselines'; the DeepPCO family's recipe below: 6
+  # the baselines': 4 epochs of the fourteen drives are the optimizer steps (and the time) of
+  # the 8 of seven drives they were chosen at; the DeepPCO family's recipe below: 3
+  epochs: 4
   batch_size: 32                    # more samples/s on a CPU than the paper's 8 (DeepPCO: 16, below)
   lr: 0.0003                        # 4x the paper's batch, 3x its rate (5e-4 diverged width-1 FlowNetS)
-  lr_step: 5                        # halved once, for the last 3 epochs
+  lr_step: 3                        # halved once, for the last epoch
   num_workers: 0
   seeds: [0, 1, 2]                  # Table II's spread from three runs; paper: five
   # the suite's additions to Section V-B (pco.training.train):
@@ -74,22 +81,23 @@ recipes:
   # held-out rate 6e-4: 0.105 against 0.113 at 3e-4, ahead on all five (paired t -6.5); 6
   # epochs halved after 4: 0.107 against 0.105 at 8 epochs halved after 5 (seeds 0-2, paired t
   # 1.6: within their spread) for 0.7 of the time, which the budget needs (docs/recipe.md,
-  # "DeepPCO's recipe on the nine held-out drives")
+  # "DeepPCO's recipe on the nine held-out drives"); on the fourteen drives the same steps
+  # are 3 epochs halved after 2
   deeppco:
     batch_size: 16
     lr: 0.0006
-    epochs: 6
-    lr_step: 4
+    epochs: 3
+    lr_step: 2
   deeppco_single_branch:            # Table III: the same recipe as the two-branch model
     batch_size: 16
     lr: 0.0006
-    epochs: 6
-    lr_step: 4
+    epochs: 3
+    lr_step: 2
   deeppco_augmented:                # notebook 08: DeepPCO's recipe with corruptions mixed in
     batch_size: 16
     lr: 0.0006
-    epochs: 6
-    lr_step: 4
+    epochs: 3
+    lr_step: 2
   two_stream:
     reverse_aug: false              # held-out t_rel 0.170 m; with it 0.645, the zero prediction
   resnet18:
@@ -126,8 +134,10 @@ robustness:
 # the learning curve (python -m pco curve, notebook 09): DeepPCO on growing numbers of distinct
 # pairs of 00-03 and 05-07 driven further (510 scans each), scored on 08 and 09 held out whole
 curve:
+  train: ["00", "01", "02", "03", "05", "06", "07"]
   held_out: ["08", "09"]
   pairs: [200, 400, 800, 1600, 3200]
   seeds: [0, 1]
-  steps: 2094                       # what quick's own DeepPCO takes (6 epochs of 1,393 pairs x 4 at batch 16)
+  steps: 2094                       # quick's own DeepPCO's: 6 epochs of 1,393 pairs x 4 at batch
+                                    # 16 on seven drives, 3 of 2,786 on fourteen (2,091)
   report: docs/results/curve        # committed
