@@ -12,6 +12,13 @@ data:
   - 08
   - 09
   - '10'
+  - '22'
+  - '23'
+  - '24'
+  - '25'
+  - '27'
+  - '28'
+  - '29'
   train:
   - '00'
   - '01'
@@ -20,6 +27,13 @@ data:
   - '05'
   - '06'
   - '07'
+  - '22'
+  - '23'
+  - '24'
+  - '25'
+  - '27'
+  - '28'
+  - '29'
   test:
   - '04'
   - '10'
@@ -42,6 +56,7 @@ data:
   - '34'
   - '35'
   train_speeds: []
+  cache_only: true
   frames: 200
   kitti_root: null
   synthetic_root: null
@@ -89,10 +104,10 @@ model:
   width: 0.25
   translation: flownets_strided
 train:
-  epochs: 8
+  epochs: 4
   batch_size: 32
   lr: 0.0003
-  lr_step: 5
+  lr_step: 3
   lr_gamma: 0.5
   lr_schedule: step
   betas:
@@ -179,7 +194,14 @@ curve:
   held_out:
   - 08
   - 09
-  train: []
+  train:
+  - '00'
+  - '01'
+  - '02'
+  - '03'
+  - '05'
+  - '06'
+  - '07'
   pairs:
   - 200
   - 400
@@ -196,18 +218,18 @@ recipes:
   deeppco:
     batch_size: 16
     lr: 0.0006
-    epochs: 6
-    lr_step: 4
+    epochs: 3
+    lr_step: 2
   deeppco_single_branch:
     batch_size: 16
     lr: 0.0006
-    epochs: 6
-    lr_step: 4
+    epochs: 3
+    lr_step: 2
   deeppco_augmented:
     batch_size: 16
     lr: 0.0006
-    epochs: 6
-    lr_step: 4
+    epochs: 3
+    lr_step: 2
   two_stream:
     reverse_aug: false
   resnet18:
