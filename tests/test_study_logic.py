@@ -39,6 +39,8 @@ def prior_study(tmp_path, monkeypatch):
     the two-guess one 0.25 m (run beside the plain one, which it then hands back)."""
     from pco.evaluation import icp
 
+    # a home of its own: no kept KISS-ICP run of another test or session is found
+    monkeypatch.setenv("PCO_HOME", str(tmp_path / "home"))
     cfg = load_config("tiny", {"prior.max_r_deg": 1.0})
     scans = {"10, every scan": _Scans(tmp_path, 5, 1.0), "10, every 2nd scan": _Scans(tmp_path, 5, 2.0)}
 
