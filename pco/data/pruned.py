@@ -5,7 +5,8 @@ the corrupted ones of notebook 08 included); only KISS-ICP and the notebooks rea
 only those of the test drives and of the studies' drives (``prior.sequences``,
 ``robustness.sequences``). Under ``data.cache_only`` a reproduction, once everything is
 written, removes the scans of every other drive of a synthetic world: the training, validation,
-held-out and unseen-style drives. Their caches are a fiftieth of their scans' size.
+held-out and unseen-style drives (quick: 5.0 GB of scans, against 1.4 GB for the caches of
+every drive).
 
 A pruned sequence keeps its poses, times and calibration, and its ``velodyne/`` a record
 (``pco.data.kitti.PRUNED``) of how many scans it had and of the identity its caches are keyed
@@ -19,7 +20,6 @@ from __future__ import annotations
 
 import json
 import os
-from pathlib import Path
 
 from pco.data.kitti import PRUNED, KittiError, KittiOdometry
 
@@ -27,13 +27,16 @@ from pco.data.kitti import PRUNED, KittiError, KittiOdometry
 def source_identity(root, sequence: str) -> dict:
     """What identifies the scans and poses of a sequence without reading them (what its
     caches' keys hash); a pruned sequence's, as recorded before its scans were removed."""
-    seq = KittiOdometry(root, sequence)
+    return _identity(KittiOdometry(root, sequence))
+
+
+def _identity(seq: KittiOdometry) -> dict:
     if seq.pruned is not None:
         return dict(seq.pruned["identity"])
     stats = [f.stat() for f in seq.files]
-    poses = Path(root) / "poses" / f"{seq.sequence}.txt"
+    poses = seq.root / "poses" / f"{seq.sequence}.txt"
     calib = seq.path / "calib.txt"
-    return {"root": str(Path(root).resolve()), "sequence": seq.sequence, "scans": len(stats),
+    return {"root": str(seq.root.resolve()), "sequence": seq.sequence, "scans": len(stats),
             "bytes": sum(s.st_size for s in stats),
             "newest_scan_ns": max(s.st_mtime_ns for s in stats),
             "poses": [poses.stat().st_size, poses.stat().st_mtime_ns] if poses.is_file() else None,
@@ -61,7 +64,7 @@ def prune_scans(cfg, sequences) -> int:
         seq = KittiOdometry(cfg.data_root, sequence)
         velodyne = seq.path / "velodyne"
         if seq.pruned is None:
-            record = {"scans": len(seq.files), "identity": source_identity(cfg.data_root, sequence)}
+            record = {"scans": len(seq.files), "identity": _identity(seq)}
             tmp = velodyne / f".{PRUNED}.tmp{os.getpid()}"
             tmp.write_text(json.dumps(record, indent=1))
             os.replace(tmp, velodyne / PRUNED)

@@ -264,13 +264,17 @@ def _scenarios_to_simulate(cfg: Config) -> list[str]:
         scenario_root(cfg, sc) / "sequences" / cfg.prior.scenario_sequence / "velodyne").is_dir()]
 
 
+def scan_bytes(cfg: Config) -> float:
+    """The bytes of one simulated scan: the sensor's rays that return, 16 bytes a point."""
+    return cfg.sensor.beams * cfg.sensor.azimuth_steps * RETURN_FRACTION * POINT_BYTES
+
+
 def disk_estimate(cfg: Config, frames: dict[str, int], trainings: list[Training]
                   ) -> tuple[dict[str, int], int]:
     """({"data", "caches", "runs", "results"} -> bytes not yet on disk, headroom bytes):
     the scans still to simulate (notebook 07's scenario drives included), the caches still
     to encode (``missing_caches``) and the weights of the trainings still to run."""
-    s = cfg.sensor
-    scan = s.beams * s.azimuth_steps * RETURN_FRACTION * POINT_BYTES
+    scan = scan_bytes(cfg)
     scenarios = len(_scenarios_to_simulate(cfg)) * cfg.prior.scenario_frames
     data = (scans_to_simulate(cfg, frames) + scenarios) * scan
     caches = sum(n * (_encoded_bytes(cfg, encoding) + 128)  # + poses (4x4 float64)
@@ -284,11 +288,10 @@ def disk_estimate(cfg: Config, frames: dict[str, int], trainings: list[Training]
 
 def freed_estimate(cfg: Config, frames: dict[str, int]) -> int:
     """Bytes of scans ``data.cache_only`` removes once encoded: those on disk of its drives
-    not pruned yet (counted), and those still to simulate (estimated as ``disk_estimate``)."""
+    not pruned yet (counted), and those still to simulate (``scan_bytes`` each)."""
     from pco.data import KittiError, KittiOdometry, cache_only_drives
 
-    s = cfg.sensor
-    scan = s.beams * s.azimuth_steps * RETURN_FRACTION * POINT_BYTES
+    scan = scan_bytes(cfg)
     freed = 0
     for seq in cache_only_drives(cfg):
         try:

@@ -121,10 +121,10 @@ def build_cache(cfg: Config, encoding: str = "panoramic", sequences=None, *, wor
     out = {}
     for sequence in sequences or cfg.drives:
         stem, ident = cache_stem(cfg, encoding, sequence, corruption)
-        if not _complete(cache_dir, stem) and restore_scans(cfg, sequence, progress):
+        if not _cached(cache_dir, stem) and restore_scans(cfg, sequence, progress):
             stem, ident = cache_stem(cfg, encoding, sequence, corruption)  # keyed by the new scans
         final = cache_dir / f"{stem}.npy"
-        if not _complete(cache_dir, stem):
+        if not _cached(cache_dir, stem):
             _convert(cfg, encoding, ident, cache_dir, stem, workers, progress, chunk, corruption)
         if corruption is None:  # PairDataset(folder) reads the clean cache built last
             _json_write(cache_dir / f"{ident['source']['sequence']}-{encoding}.latest.json",
@@ -133,7 +133,8 @@ def build_cache(cfg: Config, encoding: str = "panoramic", sequences=None, *, wor
     return out
 
 
-def _complete(cache_dir: Path, stem: str) -> bool:
+def _cached(cache_dir: Path, stem: str) -> bool:
+    """Whether the cache ``stem`` is complete: its array and its sidecar."""
     return (cache_dir / f"{stem}.npy").is_file() and (cache_dir / f"{stem}.json").is_file()
 
 

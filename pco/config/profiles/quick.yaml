@@ -32,7 +32,9 @@ data:
   # (pco.data.styles, ranges from KITTI's training drives): on them no look a network knows
   # tells the speed, so they show whether it measures the motion (docs/recipe.md)
   unseen: ["30", "31", "32", "33", "34", "35"]
-  cache_only: true                  # scans only KISS-ICP's drives keep, once all is written
+  # once a reproduction has written everything, only the drives KISS-ICP and the notebooks read
+  # (04, 10) keep their scans; the others keep their caches (pco.data.pruned)
+  cache_only: true
   frames: 200                       # per synthetic sequence
 sensor:
   azimuth_steps: 1024               # ~60k returns: four per pixel of a 16x256 image
@@ -55,8 +57,8 @@ model:
   # on every seed: 0.122 against 0.107 m, seeds 0-2
   translation: flownets_strided
 train:
-  # the baselines': 4 epochs of the fourteen drives are the optimizer steps (and the time) of
-  # the 8 of seven drives they were chosen at; the DeepPCO family's recipe below: 3
+  # the baselines': 4 epochs of the fourteen drives are the optimizer steps of the 8 of seven
+  # drives they were chosen at; the DeepPCO family's recipe below: 3
   epochs: 4
   batch_size: 32                    # more samples/s on a CPU than the paper's 8 (DeepPCO: 16, below)
   lr: 0.0003                        # 4x the paper's batch, 3x its rate (5e-4 diverged width-1 FlowNetS)
