@@ -155,7 +155,7 @@ def test_a_recipe_overrides_a_model_defined_by_its_training():
         load_config("tiny", {"train.corruption_aug": ["smoke-1"]})
 
 
-CURVE = "curve.steps, curve.seeds, curve.held_out and curve.pairs must be given and positive"
+CURVE = "curve.steps, curve.seeds and curve.pairs must be given and positive"
 
 
 HELD_OUT = ("data.held_out: sequence numbers, with data.val \\(which picks the epoch\\), "
@@ -190,7 +190,6 @@ HELD_OUT = ("data.held_out: sequence numbers, with data.val \\(which picks the e
     ({"sensor.azimuth_steps": 7}, "sensor.beams/azimuth_steps"),
     ({"curve.steps": 0}, CURVE),
     ({"curve.seeds": []}, CURVE),
-    ({"curve.held_out": []}, CURVE),
     ({"curve.pairs": []}, CURVE),
     ({"curve.pairs": [8, 0]}, CURVE),
     ({"curve.held_out": ["04"]}, r"curve.held_out and curve.train must not hold a test drive \(data.test\)"),

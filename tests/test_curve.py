@@ -9,8 +9,8 @@ import pytest
 import torch
 
 from pco.cli import main as cli
-from pco.config.profile import ConfigError, load_config
-from pco.studies import curve
+from pco.config.profile import ConfigError, for_model, load_config
+from pco.studies import curve, held_out
 
 
 def test_pairs_are_shared_over_the_drives_and_the_tail_follows_them():
@@ -29,32 +29,69 @@ def test_a_point_larger_than_its_drives_is_refused_by_name():
     cfg = load_config("tiny")
     with pytest.raises(curve.CurveError, match="drive 00 has 12 pairs.*12 \\+ 1"):
         curve.split_for(cfg, 12, {"00": 12})
+    with pytest.raises(curve.CurveError, match="drive 00 has 12 pairs, the point needs 13;"):
+        curve.split_for(cfg, 13, {"00": 12}, {"08": 50})
+
+
+def test_with_validation_drives_a_point_picks_its_epoch_on_them_and_scores_the_stretch_after():
+    cfg = load_config("quick")
+    lengths = {"00": 199, "01": 199}
+    split = curve.split_for(cfg, 200, lengths, {"08": 150, "09": 120})
+    assert split.train == [("00", 0, 100), ("01", 0, 100)]
+    assert split.val == [("08", 0, 150), ("09", 0, 120)]  # whole, as quick's own runs
+    assert curve.tails(cfg, split, lengths) == [("00", 100, 111), ("01", 100, 111)]
+    every = curve.split_for(cfg, 398, lengths, {"08": 150})
+    assert every.train == [("00", 0, 199), ("01", 0, 199)]
+    assert curve.tails(cfg, every, lengths) == []  # every pair trained on: no stretch after
+    tiny = load_config("tiny")  # no data.val: the tails pick the epoch, and are the stretch
+    split = curve.split_for(tiny, 10, {"00": 29})
+    assert curve.tails(tiny, split, {"00": 29}) == split.val == [("00", 10, 11)]
 
 
 def test_every_point_takes_the_same_steps_and_halves_at_the_same_fraction():
-    cfg = load_config("quick")  # DeepPCO at batch 16, 6 epochs halved after 4: 4 copies a pair
-    assert curve.schedule(cfg, 1393) == (6, 349, 4)  # quick's own run: 7 drives of 199 pairs
+    cfg = load_config("quick")  # DeepPCO at batch 16, 3 epochs halved after 2: 4 copies a pair
+    recipe = cfg.recipes["deeppco"]
+    assert curve.schedule(cfg, 2786) == (recipe["epochs"], 697, recipe["lr_step"])  # quick's own
+    assert curve.schedule(cfg, 1393) == (6, 349, 4)  # 7 drives' worth: 6 epochs halved after 4
     assert curve.schedule(cfg, 200) == (42, 50, 28)
-    assert curve.schedule(cfg, 3200) == (3, 698, 2)  # 2.6 epochs' steps over 3
+    assert curve.schedule(cfg, 3200) == (3, 697, 2)  # 2.6 epochs' steps over 3
     for n in (100, 333, 1000, 5000):
         epochs, steps, lr_step = curve.schedule(cfg, n)
         assert abs(epochs * steps - cfg.curve.steps) < epochs  # equal compute, to an epoch
         assert steps <= -(-4 * n // 16)  # never more steps than an epoch has batches
-        assert lr_step == max(1, int(epochs * 4 / 6 + 0.5))
+        assert lr_step == max(1, int(epochs * 2 / 3 + 0.5))
+
+
+def test_the_curves_largest_point_is_quicks_own_training_on_its_own_data():
+    cfg = load_config("quick")
+    assert curve.curve_drives(cfg) == cfg.data.train  # the fourteen drives
+    assert max(cfg.curve.pairs) == 14 * (cfg.data.frames - 1)  # every pair of them
+    ccfg, own = curve.curve_config(cfg), for_model(cfg, "deeppco")
+    assert ccfg.data_root == own.data_root and ccfg.data.frames == own.data.frames
+    assert ccfg.data.val == own.data.val == ["08", "09"]  # the epoch picked as quick picks it
+    for key in ("batch_size", "lr", "epochs", "lr_step", "dropout", "mirror_aug", "reverse_aug"):
+        assert getattr(ccfg.train, key) == getattr(own.train, key), key
+    # the same steps: 3 epochs of every augmented pair at batch 16
+    assert cfg.curve.steps == own.train.epochs * -(-4 * max(cfg.curve.pairs) // 16)
+    assert curve.scored_drives(cfg) == ["08", "09", "11", "12", "13", "14", "16", "17", "18"]
+    scfg = curve.scoring_config(cfg)
+    assert scfg.data.test == [*curve.scored_drives(cfg), *cfg.unseen]
+    assert held_out.drives(scfg) == curve.scored_drives(cfg)  # scored as the report scores
+    tiny = load_config("tiny")
+    assert curve.scored_drives(tiny) == ["01"] and curve.curve_drives(tiny) == ["00"]
 
 
 def test_the_curve_drives_leave_out_the_held_out_and_test_drives():
-    cfg = load_config("quick")
-    assert curve.curve_drives(cfg) == ["00", "01", "02", "03", "05", "06", "07"]
-    assert curve.curve_frames(cfg) == 458 + 51 + 1
-    ccfg = curve.curve_config(cfg)
-    assert ccfg.data.train == curve.curve_drives(cfg) and ccfg.data.test == []
-    assert ccfg.data.synthetic_root.endswith("synthetic-quick-curve")
-    assert curve.scoring_config(cfg).data.test == ["08", "09"]
+    paper = load_config("paper")  # its own training drives less the two it is scored on
+    assert curve.curve_drives(paper) == ["00", "01", "02", "03", "05", "06", "07"]
     with pytest.raises(ConfigError, match="curve.held_out"):
         load_config("quick", {"curve.held_out": ["04"]})
-    with pytest.raises(curve.CurveError, match="none held out"):
+    with pytest.raises(curve.CurveError, match="no drive to be scored on: name curve.held_out"):
+        curve.curve_drives(load_config("tiny", {"curve.held_out": []}))
+    with pytest.raises(curve.CurveError, match="none scored"):
         curve.curve_drives(load_config("quick", {"curve.train": ["00", "08"]}))
+    with pytest.raises(curve.CurveError, match="bad: 30"):
+        curve.curve_drives(load_config("quick", {"curve.train": ["00", "30"]}))
 
 
 def rows(values: dict) -> list[dict]:
@@ -103,7 +140,8 @@ def test_verdict_sentences_carry_the_numbers():
     assert "from 0.300 to 0.120 m" in lines[0] and "40 % below" in lines[0]
     assert "30% below the constant guess from 3,200 pairs on" in lines[1]
     assert "FlowNet sub-network's own translation is the better one (0.096 m" in lines[2]
-    assert "tails the runs are 80 % below" in lines[3] and "held-out drives 40 % below" in lines[3]
+    assert ("on the stretch after their pairs the runs are 80 % below" in lines[3]
+            and "held-out drives 40 % below" in lines[3])
     assert "pairs^-0." in lines[4]
     assert lines[0].endswith("(± 0.000 over 1 seed at the largest), 40 % below the mean-motion "
                              "predictor (0.200 m).")
@@ -186,14 +224,16 @@ def test_the_curve_configs_leave_the_profile_as_it_was_and_its_identity_drops_pa
     before = cfg.to_dict()
     ccfg, scfg = curve.curve_config(cfg), curve.scoring_config(cfg)
     assert cfg.to_dict() == before  # both are copies
-    assert (ccfg.data.val, ccfg.data.held_out) == ([], [])
-    assert ccfg.data.synthetic_root == str(work_root() / "data" / "synthetic-tiny-curve")
-    assert (scfg.data.train, scfg.data.val, scfg.data.held_out) == ([], [], [])
+    assert (ccfg.data.val, ccfg.data.held_out, ccfg.data.unseen) == ([], [], [])
+    assert ccfg.data.synthetic_root == cfg.data.synthetic_root  # the profile's own scans
+    assert (scfg.data.train, scfg.data.val, scfg.data.held_out) == ([], ["01"], [])
     assert scfg.data.sequences == scfg.data.test == ["01"]
     ident = curve.identity(cfg)
-    assert set(ident) == {"training", "world", "held_out", "held_out_frames", "drives", "steps"}
-    assert (ident["world"], ident["held_out"], ident["held_out_frames"], ident["drives"],
-            ident["steps"]) == (VERSION, ["01"], cfg.data.frames, ["00"], 6)
+    assert set(ident) == {"training", "world", "held_out", "unseen", "frames", "drives", "val",
+                          "steps"}
+    assert (ident["world"], ident["held_out"], ident["frames"], ident["drives"], ident["val"],
+            ident["steps"]) == (VERSION, ["01"], cfg.data.frames, ["00"], [], 6)
+    assert curve.identity(load_config("quick"))["unseen"] == ["30", "31", "32", "33", "34", "35"]
     assert not {"synthetic_root", "kitti_root", "sequences", "train", "test", "val"} & set(
         ident["training"]["data"])
     assert not {"seed", "seeds", "num_workers"} & set(ident["training"]["train"])
@@ -210,8 +250,8 @@ def test_the_schedule_counts_each_augmented_copy_and_a_split_may_fill_its_drive(
     assert curve.schedule(load_config("quick", {"train.reverse_aug": False}), 200) == (84, 25, 56)
     assert curve.schedule(load_config("quick", {"train.mirror_aug": False}), 200) == (84, 25, 56)
     assert curve.schedule(load_config("quick", {"train.reverse_aug": False,
-                                                "train.mirror_aug": False}), 200) == (162, 13, 108)
-    assert curve.schedule(cfg, 100_000) == (1, 2094, 1)  # more batches than steps: one epoch
+                                                "train.mirror_aug": False}), 200) == (161, 13, 107)
+    assert curve.schedule(cfg, 100_000) == (1, 2091, 1)  # more batches than steps: one epoch
     tails = load_config("tiny", {"train.val_fraction": 0.2})
     full = curve.split_for(tails, 8, {"00": 10})  # 8 pairs and a tail of 2: all of a 10-pair drive
     assert full.train == [("00", 0, 8)] and full.val == [("00", 8, 10)]
@@ -278,18 +318,23 @@ def test_a_points_mean_motion_is_the_mean_of_its_training_pairs_not_its_tail(tmp
 
     # drive 00: 4 training pairs at 1 m, then a 2-pair tail at 2 m; held-out drive 20 at 1 m
     targets = {"00": forward(1, 1, 1, 1, 2, 2), "20": forward(1, 1, 1, 1, 1)}
-    ccfg = SimpleNamespace(train=SimpleNamespace(), data=SimpleNamespace(train=["00"]))
+    ccfg = SimpleNamespace(train=SimpleNamespace(), data=SimpleNamespace(train=["00"], val=[]))
     scfg = SimpleNamespace(data=SimpleNamespace(test=["20"]))
+    model = SimpleNamespace(combine=lambda h: torch.cat([h[0, :, :3], h[1, :, 3:]], dim=1))
 
-    def fit(cfg, model, run_dir, **kwargs):
+    def fit(cfg, model_name, run_dir, **kwargs):
         run_dir.mkdir(parents=True)
         (run_dir / "run.json").write_text("{}")
-        return SimpleNamespace(best_epoch=1, model=None)
+        return SimpleNamespace(best_epoch=1, model=model)
 
+    def predict(model, c, name, s, head=None, heads=False):  # no motion, from every head
+        return np.zeros((2, *targets[s].shape)) if heads else np.zeros_like(targets[s])
+
+    split = Split(train=[("00", 0, 4)], val=[("00", 4, 6)])
     for name, value in {"finished": lambda *a: None, "curve_config": lambda c: ccfg,
                         "scoring_config": lambda c: scfg, "schedule": lambda c, n: (1, 2, 1),
-                        "split_for": lambda c, n, lengths: Split(train=[("00", 0, 4)],
-                                                                 val=[("00", 4, 6)]),
+                        "split_for": lambda c, n, lengths, val: split,
+                        "scored_drives": lambda c: ["20"],
                         "run_folder": lambda c, n, seed: tmp_path / "point",
                         "identity": lambda c: {}}.items():
         monkeypatch.setattr(runs, name, value)
@@ -297,14 +342,22 @@ def test_a_points_mean_motion_is_the_mean_of_its_training_pairs_not_its_tail(tmp
     monkeypatch.setattr("pco.training.training_data.prepare_data", lambda *a, **k: None)
     monkeypatch.setattr("pco.data.ensure_dataset", lambda *a, **k: None)
     monkeypatch.setattr("pco.evaluation.experiments.relative_targets", lambda c, s: targets[s])
-    monkeypatch.setattr("pco.evaluation.experiments.predict_sequence",
-                        lambda model, c, name, s, head=None: np.zeros_like(targets[s]))
+    monkeypatch.setattr("pco.evaluation.predictions.predict_sequence", predict)
     row = runs.run_point(load_config("tiny"), 4, 0, verbose=False)
     # the training pairs' mean is 1 m: exact on the held-out drive, 1 m short on the tail
     # (t_rel pools the three axes: an error of 1 m along x alone is 1 / sqrt(3))
     assert row["mean_motion"] == pytest.approx(0.0, abs=1e-6)
     assert row["tail_mean_motion"] == pytest.approx(1 / 3 ** 0.5)
     assert row["deeppco"] == pytest.approx(1 / 3 ** 0.5)  # predicting no motion at 1 m a pair
+    assert row["translation_subnet"] == row["flownet_subnet"] == row["deeppco"]
+    assert row["deeppco_bias"] == pytest.approx(100.0)  # no motion: 100 % short on each half
+    assert "unseen_deeppco" not in row  # tiny has no drives of unseen styles
+
+
+def test_the_mean_abs_bias_averages_both_halves_of_every_drive():
+    scores = {"bias": {"30": {"first_pct": -10.0, "second_pct": 4.0, "first_m": 0, "second_m": 0},
+                       "31": {"first_pct": 2.0, "second_pct": -8.0, "first_m": 0, "second_m": 0}}}
+    assert curve.mean_abs_bias(scores) == pytest.approx(6.0)
 
 
 def test_a_runs_time_is_its_samples_over_the_timed_rate():
@@ -362,13 +415,19 @@ def test_the_curve_report_is_written_from_its_rows_and_read_back(tmp_path, monke
         "Written by `python -m pco curve` on a test machine, 60 min wall (bf16, float32 "
         f"training). Profile `quick`: DeepPCO at width {cfg.model.width:g}, "
         f"{cfg.encoding.height}x{cfg.encoding.width} images, the profile's recipe (batch 16, lr "
-        f"0.0006), {cfg.curve.steps} optimizer steps per run at every size; pairs from drives 00, "
-        f"01, 02, 03, 05, 06, 07 ({relative_path(curve.curve_config(cfg).data_root)}), scored on "
-        "the whole drives 08, 09, held out from every run (the test drives are not used).",
-        "t_rel (m), Table I's pooled RMSE, on the held-out drives (the tail columns: on each run's "
-        "validation tail); the mean over seeds, and DeepPCO's spread (std, ddof 1). SN: DeepPCO's "
+        f"0.0006), {cfg.curve.steps} optimizer steps per run at every size; the first pairs of "
+        "each of drives 00, 01, 02, 03, 05, 06, 07, 22, 23, 24, 25, 27, 28, 29 "
+        f"({relative_path(curve.curve_config(cfg).data_root)}, the profile's own: its largest "
+        "point is the profile's training set), each run's epoch picked on the whole drives 08, "
+        "09; scored on the whole drives 08, 09, 11, 12, 13, 14, 16, 17, 18 and on those of "
+        "unseen styles 30, 31, 32, 33, 34, 35, never trained on (the test drives are not used).",
+        "t_rel (m), the mean over the drives of each drive's own (Table I's RMSE), on the "
+        "held-out drives of the training styles; unseen: on the drives of unseen styles; tail: on "
+        "the stretch after each run's pairs, pooled (none at the largest point, which trains on "
+        "every pair). Speed bias: the mean over the drives' halves of the absolute forward-speed "
+        "bias. The mean over seeds, and DeepPCO's spread (std, ddof 1). SN: DeepPCO's "
         "sub-networks, each head's own translation.",
-        curve.display_table(summary).to_markdown(floatfmt=".4f"),
+        findings._markdown(curve.display_table(summary)),
         "![curve](curve.png)", "![tails](tails.png)", "## What it shows",
         "\n".join(f"- {line}" for line in curve.verdict(summary, fit)) + "\n"]
     # 200 pairs: two seeds, the mean of 0.30 and 0.32 and their spread (std, ddof 1)
@@ -400,6 +459,27 @@ def test_the_curve_report_is_written_from_its_rows_and_read_back(tmp_path, monke
         plain = [{k: v for k, v in r.items() if k != "precision"} for r in made]
         curve.write_curve(cfg, plain, folder, "make curve", 60.0, "m")
         assert "1 min wall (float32 training)" in (folder / "curve.md").read_text()
+
+
+def test_the_unseen_styles_get_their_columns_and_a_sentence_and_a_point_without_tail_is_skipped():
+    made = rows({200: [(0.30, 0.20)], 800: [(0.16, 0.20)]})
+    for r, unseen in zip(made, (0.40, 0.18)):
+        r.update(unseen_deeppco=unseen, unseen_mean_motion=0.25, unseen_bias=12.0,
+                 deeppco_bias=6.0)
+    made[-1]["tail_deeppco"] = made[-1]["tail_mean_motion"] = np.nan  # every pair: no tail
+    s = curve.summarise(made)
+    assert s.loc[800, "unseen vs mean motion (%)"] == pytest.approx(-28.0)
+    table = curve.display_table(s)
+    assert table.loc[800, "unseen: DeepPCO (m)"] == pytest.approx(0.18)
+    assert table.loc[200, "unseen: DeepPCO vs mean motion (%)"] == pytest.approx(60.0)
+    assert table.loc[800, "unseen: DeepPCO speed bias (%)"] == pytest.approx(12.0)
+    lines = curve.verdict(s, None)
+    assert lines[3] == ("On the drives of unseen styles it goes from 0.400 to 0.180 m (± 0.000), "
+                        "28 % below their mean-motion predictor (0.250 m), its speed off by 12.0 % "
+                        "on a half on average against 6.0 % on the held-out drives of the "
+                        "training styles.")
+    assert lines[4].startswith("At 200 pairs, on the stretch after their pairs")  # the largest
+    # point with a tail
 
 
 def test_the_report_table_names_every_score_and_a_count_reads_as_a_count():
@@ -480,24 +560,24 @@ def test_the_curve_plan_counts_its_runs_scans_and_bytes_and_asks_when_large(tmp_
     assert [(r["epochs"], r["steps"]) for r in plan.runs] == [curve.schedule(cfg, n)[:2]
                                                                for n in (8, 8, 16, 16)]
     ccfg = curve.curve_config(cfg)
-    assert plan.scans == ccfg.data.frames * len(ccfg.data.sequences)  # nothing simulated yet
+    assert plan.scans == ccfg.data.frames * 2  # nothing simulated yet: drives 00 and 01
     per_scan = cfg.sensor.beams * cfg.sensor.azimuth_steps * 0.92 * 16  # returns x 16 bytes
     assert plan.data_bytes == int(plan.scans * (per_scan + _encoded_bytes(cfg, "panoramic") + 128))
     assert (plan.samples_per_s, plan.free, plan.device) == (80.0, 3 * 2**30, "a CPU")
     assert str(curve.plan_curve(cfg, "cpu").device) == "cpu"
-    # a run finished under the same identity is reused; a drive simulated whole is not redone,
-    # one simulated in part is
+    # a run finished under the same identity is reused; a drive the simulator finished (its
+    # manifest, written last) is not redone, one without it is
+    from pco.data.synthetic import MANIFEST
+
     folder = curve.run_folder(cfg, 16, 1)
     folder.mkdir(parents=True)
     (folder / "curve.json").write_text(json.dumps({"identity": curve.identity(cfg),
                                                    "row": {"pairs": 16}}))
-    velodyne = ccfg.data_root / "sequences" / "00" / "velodyne"
-    velodyne.mkdir(parents=True)
-    for i in range(ccfg.data.frames):
-        (velodyne / f"{i:06d}.bin").write_bytes(b"")
-    (velodyne / "000000.txt").write_bytes(b"")  # not a scan
+    for seq in ("00", "01"):
+        (ccfg.data_root / "sequences" / seq).mkdir(parents=True)
+        (ccfg.data_root / "sequences" / seq / MANIFEST).write_text("{}")
     assert curve.plan_curve(cfg, "cpu").scans == 0
-    (velodyne / "000000.bin").unlink()
+    (ccfg.data_root / "sequences" / "01" / MANIFEST).unlink()
     plan = curve.plan_curve(cfg, "cpu")
     assert plan.scans == ccfg.data.frames
     assert [r["status"] for r in plan.runs] == ["train", "train", "train", "reuse"]
@@ -532,8 +612,9 @@ def test_the_curve_plan_counts_its_runs_scans_and_bytes_and_asks_when_large(tmp_
     assert plan.questions() == []
     quick = curve.CurvePlan(load_config("quick"), "a CPU", runs, 80.0)
     assert quick.first_screen().splitlines()[0] == (
-        "pco curve: profile 'quick', DeepPCO on 200, 400, 800, 1600, 3200 distinct pairs from "
-        "drives 00, 01, 02, 03, 05, 06, 07, scored on 08, 09 (whole, held out from every run)")
+        "pco curve: profile 'quick', DeepPCO on 175, 350, 700, 1393, 2786 distinct pairs from "
+        "drives 00, 01, 02, 03, 05, 06, 07, 22, 23, 24, 25, 27, 28, 29, scored on 08, 09, 11, 12, "
+        "13, 14, 16, 17, 18, 30, 31, 32, 33, 34, 35 (whole, held out from every run)")
 
 
 def test_run_point_trains_its_pieces_with_its_schedule_and_records_its_row(tmp_path, monkeypatch,
@@ -554,10 +635,13 @@ def test_run_point_trains_its_pieces_with_its_schedule_and_records_its_row(tmp_p
         y[:, 0] = steps
         return y
 
-    ccfg = SimpleNamespace(name="ccfg", train=SimpleNamespace(), data=SimpleNamespace(train=["00"]))
+    ccfg = SimpleNamespace(name="ccfg", train=SimpleNamespace(),
+                           data=SimpleNamespace(train=["00"], val=[]))
     scfg = SimpleNamespace(name="scfg", data=SimpleNamespace(test=["20"]))
     targets = {("ccfg", "00"): forward(1, 1, 1, 1, 2, 2), ("scfg", "20"): forward(1, 1, 1, 1)}
     calls = []
+    weights = SimpleNamespace(name="weights",
+                              combine=lambda h: torch.cat([h[0, :, :3], h[1, :, 3:]], dim=1))
 
     def record(name, value=None):
         def stub(*args, **kwargs):
@@ -571,18 +655,19 @@ def test_run_point_trains_its_pieces_with_its_schedule_and_records_its_row(tmp_p
                       (c.train.epochs, c.train.lr_step, c.train.seed)))
         run_dir.mkdir(parents=True)
         (run_dir / "run.json").write_text(json.dumps({"amp": "bf16"}))
-        return SimpleNamespace(best_epoch=2, model="weights")
+        return SimpleNamespace(best_epoch=2, model=weights)
 
-    def predict_sequence(model, c, name, s, head=None):
-        assert (model, name) == ("weights", "deeppco")
-        truth = targets[c.name, s]
-        return {None: truth * 0.5, 0: truth * 0.5, 1: truth * 0.0}[head]  # each head its own
+    def predict_sequence(model, c, name, s, heads=False):
+        assert (model, name) == (weights, "deeppco")
+        truth = targets[c.name, s]  # the translation head half short, the FlowNet head all
+        return np.stack([truth * 0.5, truth * 0.0]) if heads else truth * 0.5
 
     split = Split(train=[("00", 0, 4)], val=[("00", 4, 6)])
     for name, value in {"finished": record("finished"), "curve_config": record("curve", ccfg),
                         "scoring_config": record("scoring", scfg),
                         "schedule": record("schedule", (3, 2, 1)),
                         "split_for": record("split_for", split),
+                        "scored_drives": lambda c: ["20"],
                         "identity": lambda c: {"of": c.name},
                         "run_folder": lambda c, n, seed: tmp_path / f"{c.name}-{n}-{seed}"}.items():
         monkeypatch.setattr(runs, name, value)
@@ -591,34 +676,38 @@ def test_run_point_trains_its_pieces_with_its_schedule_and_records_its_row(tmp_p
     monkeypatch.setattr("pco.data.ensure_dataset", record("ensure"))
     monkeypatch.setattr("pco.evaluation.experiments.relative_targets",
                         lambda c, s: targets[c.name, s])
-    monkeypatch.setattr("pco.evaluation.experiments.predict_sequence", predict_sequence)
+    monkeypatch.setattr("pco.evaluation.predictions.predict_sequence", predict_sequence)
     row = runs.run_point(cfg, 4, 1)
     assert calls == [("finished", "tiny", 4, 1), ("curve", "tiny"), ("scoring", "tiny"),
                      ("schedule", "tiny", 4), ("prepare", "ccfg", "deeppco", ["00"], ("progress", False)),
-                     ("ensure", "scfg", ("progress", False)), ("split_for", "tiny", 4, {"00": 6}),
+                     ("ensure", "scfg", ("progress", False)),
+                     ("split_for", "tiny", 4, {"00": 6}, {}),
                      ("fit", "ccfg", "deeppco", "tiny-4-1", 2, False, False, False, (3, 1, 1))]
     saved = (tmp_path / "tiny-4-1" / "curve.json").read_text()
     assert saved == json.dumps({"identity": {"of": "tiny"}, "row": row}, indent=1)
     seconds = row.pop("seconds")
     assert seconds >= 0 and seconds == round(seconds, 1)
-    # held out at 1 m a pair: DeepPCO and its translation head half short, the FlowNet head
-    # all; the training pairs' mean (1 m) exact there, 1 m short on the 2 m tail
+    # held out at 1 m a pair: DeepPCO and its translation head half short (-50 % on both
+    # halves), the FlowNet head all; the training pairs' mean (1 m) exact there, 1 m short on
+    # the 2 m tail
     assert row == {"pairs": 4, "seed": 1, "epochs": 3, "steps": 6, "best epoch": 2,
                    "deeppco": pytest.approx(0.5 / 3 ** 0.5),
                    "translation_subnet": pytest.approx(0.5 / 3 ** 0.5),
                    "flownet_subnet": pytest.approx(1 / 3 ** 0.5), "mean_motion": pytest.approx(0.0),
+                   "deeppco_bias": pytest.approx(50.0),
                    "tail_deeppco": pytest.approx(1 / 3 ** 0.5),
                    "tail_mean_motion": pytest.approx(1 / 3 ** 0.5), "precision": "bf16"}
     assert capsys.readouterr().out == (f"pairs      4 seed 1: 3 epochs x 2 steps in {seconds:.0f} "
                                        "s, held-out t_rel 0.2887 m (mean motion 0.0000)\n")
-    # no tail, no mixed precision
-    monkeypatch.setattr(runs, "split_for", record("split_for", Split(train=[("00", 0, 4)])))
+    # no tail (every pair trained on, the epoch picked on whole drives), no mixed precision
+    monkeypatch.setattr(runs, "split_for", record("split_for", Split(train=[("00", 0, 6)],
+                                                                     val=[("20", 0, 4)])))
     monkeypatch.setattr(runs, "run_folder", lambda c, n, seed: tmp_path / "plain")
 
     def fit_plain(c, model, run_dir, **kwargs):
         run_dir.mkdir(parents=True)
         (run_dir / "run.json").write_text("{}")
-        return SimpleNamespace(best_epoch=1, model="weights")
+        return SimpleNamespace(best_epoch=1, model=weights)
 
     monkeypatch.setattr("pco.training.train.fit", fit_plain)
     plain = runs.run_point(cfg, 4, 0, verbose=False)

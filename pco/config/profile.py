@@ -43,8 +43,7 @@ def work_root() -> Path:
 
 
 def relative_path(path) -> str:
-    """A path under ``PCO_HOME`` or the project as ``data/...`` (what a printed output may
-    show of the machine); others as they are."""
+    """A path under ``PCO_HOME`` or the project as ``data/...``; others as they are."""
     for root in (work_root(), PROJECT_ROOT):
         try:
             return str(Path(path).resolve().relative_to(Path(root).resolve()))
@@ -70,8 +69,7 @@ class EncodingConfig:
     pointnet_sampling: str = "random"  # or "fps" (farthest point)
     grid_size: list[int] = field(default_factory=lambda: [64, 64, 16])  # PointGrid cells
     grid_points: int = 4  # K points kept per PointGrid cell
-    grid_extent: list[float] = field(  # x, y, z bounds in m
-        default_factory=lambda: [-40.0, 40.0, -40.0, 40.0, -3.0, 3.0])
+    grid_extent: list[float] = field(default_factory=lambda: [-40.0, 40.0, -40.0, 40.0, -3.0, 3.0])
 
 
 @dataclass
@@ -98,6 +96,7 @@ class TrainConfig:
     skips_in_range: bool = False  # longer skips only up to the fastest first-skip step
     yaw_aug: float = 0.0  # deg: each pair turned about z by up to this (augment.YawRotated)
     scale_aug: float = 0.0  # each pair's world scaled by exp(+-this) at most (augment.ScaledWorld)
+    speed_balance: float = 0.0  # pairs drawn by their step's density^-this (training.sampling)
     weight_decay: float = 0.0  # decoupled weight decay (AdamW) per step, x lr; 0: Adam as V-B
     val_fraction: float = 0.0  # held-out tail of each training drive; 0: keep the last epoch
     standardize: bool = False  # inputs standardized by two training-set scalars (PoseModel)
@@ -106,8 +105,8 @@ class TrainConfig:
     seeds: list[int] = field(default_factory=lambda: [0, 1, 2, 3, 4])  # ablation repeats
     flownet_weights: str | None = None  # FlowNetS checkpoint for transfer learning
     amp: bool = True  # mixed precision where it pays and is exact enough (train.mixed_precision)
-    # beyond the paper (notebook 08): each training pair, at this fraction, taken from scans
-    # corrupted by one of these (``pco.data.corruptions``, "kind-level"), the same pair each epoch
+    # beyond the paper (notebook 08): each training pair, at this fraction, from scans corrupted
+    # by one of these (``pco.data.corruptions``, "kind-level"), the same pair each epoch
     corruption_aug: list[str] = field(default_factory=list)
     corruption_fraction: float = 0.5
 
@@ -256,8 +255,8 @@ def _validate(cfg: Config) -> None:
         (len(e.grid_size) == 3, "encoding.grid_size needs 3 numbers"),
         (len(e.grid_extent) == 6, "encoding.grid_extent needs 6 numbers"),
         (t.epochs >= 1 and t.batch_size >= 1, "train.epochs and train.batch_size must be >= 1"),
-        (t.lr > 0, "train.lr must be positive"),
-        (t.lr_schedule in ("step", "cosine"), "train.lr_schedule: step|cosine"),
+        (t.lr > 0, "train.lr must be positive"), (t.lr_schedule in ("step", "cosine"),
+                                                  "train.lr_schedule: step|cosine"),
         (t.weight_decay >= 0, f"train.weight_decay: at least 0, got {t.weight_decay}"),
         (t.dropout is None or (isinstance(t.dropout, (int, float)) and 0 <= t.dropout < 1),
          "train.dropout must be empty or in [0, 1)"),
@@ -266,6 +265,7 @@ def _validate(cfg: Config) -> None:
         (0.0 <= t.val_fraction < 1.0, "train.val_fraction must be in [0, 1)"),
         (0.0 <= t.yaw_aug <= 180.0, "train.yaw_aug must be in [0, 180] degrees"),
         (0.0 <= t.scale_aug <= 1.0, "train.scale_aug must be in [0, 1] (a log scale factor)"),
+        (0.0 <= t.speed_balance <= 1.0, "train.speed_balance must be in [0, 1] (a power)"),
         (bool(t.skips) and all(isinstance(k, int) and k >= 1 for k in t.skips)
          and len(set(t.skips)) == len(t.skips), "train.skips must be distinct integers >= 1"),
         (0.0 < t.corruption_fraction <= 1.0, "train.corruption_fraction must be in (0, 1]"),
@@ -295,9 +295,8 @@ def _validate(cfg: Config) -> None:
         (cfg.prior.floor is None or isinstance(cfg.prior.floor, (int, float)),
          "prior.floor: a number (constant velocity's fit below which DeepPCO's guess is tried) "
          "or null"),
-        (cfg.curve.steps >= 1 and cfg.curve.seeds and cfg.curve.held_out
-         and cfg.curve.pairs and min(cfg.curve.pairs) >= 1,
-         "curve.steps, curve.seeds, curve.held_out and curve.pairs must be given and positive"),
+        (cfg.curve.steps >= 1 and cfg.curve.seeds and cfg.curve.pairs and min(cfg.curve.pairs) >= 1,
+         "curve.steps, curve.seeds and curve.pairs must be given and positive"),
         (not {*cfg.curve.held_out, *cfg.curve.train} & set(d.test),
          "curve.held_out and curve.train must not hold a test drive (data.test)"),
     ]

@@ -55,7 +55,8 @@ class CurveConfig:
     """Notebook 09 (``pco curve``): DeepPCO on growing numbers of distinct training pairs,
     scored on whole training drives held out from every run (never a test drive)."""
 
-    held_out: list[str] = field(default_factory=lambda: ["08", "09"])  # scored on, whole
+    # scored on, whole ([]: the profile's own held-out drives, data.val and data.held_out)
+    held_out: list[str] = field(default_factory=list)
     train: list[str] = field(default_factory=list)  # the pairs' drives ([]: data.train - held_out)
     pairs: list[int] = field(default_factory=lambda: [200, 400, 800, 1600, 3200])
     seeds: list[int] = field(default_factory=lambda: [0, 1])

@@ -69,7 +69,8 @@ def equal_epochs(answer, pairs, copies, batch, epochs):
         return got
     want = _equal_epochs(pairs, copies, batch, epochs)
     if set(got) != set(want):
-        return f"the index should be the curve's pairs {sorted(want)}; yours is {sorted(got)}"
+        return (f"the index should be the curve's pairs that have a tail {sorted(want)}; yours "
+                f"is {sorted(got)}")
     if _close(got, want, 0, 0.5):
         return None
     if _close(got, _equal_epochs(pairs, 1, batch, epochs), 0, 0.5):
@@ -108,15 +109,16 @@ def _steps_why(pairs, copies, batch, epochs) -> str:
 
 GAP_FORM = ("give a pandas Series (or a dict) indexed by the pairs, each value the mean over the "
             "point's seeds of (held-out t_rel / held-out mean motion's) - (tail t_rel / tail "
-            "mean motion's)")
+            "mean motion's), at the points that have a tail")
 COLUMNS = ("deeppco", "mean_motion", "tail_deeppco", "tail_mean_motion")
 
 
 def _gaps(runs, sign: float = 1.0) -> dict:
-    """pairs -> the mean over seeds of the held-out ratio minus the tail ratio."""
+    """pairs -> the mean over seeds of the held-out ratio minus the tail ratio, at the points
+    that have a tail (the largest, every pair trained on, may have none)."""
     held = runs["deeppco"] / runs["mean_motion"]
     tail = runs["tail_deeppco"] / runs["tail_mean_motion"]
-    gap = (sign * (held - tail)).groupby(level="pairs").mean()
+    gap = (sign * (held - tail)).dropna().groupby(level="pairs").mean()
     return {int(n): float(v) for n, v in gap.items()}
 
 
@@ -135,12 +137,13 @@ def tail_gap(answer, runs):
         return got
     want = _gaps(runs)
     if set(got) != set(want):
-        return f"the index should be the curve's pairs {sorted(want)}; yours is {sorted(got)}"
+        return (f"the index should be the curve's pairs that have a tail {sorted(want)}; yours "
+                f"is {sorted(got)}")
     if _close(got, want, 1e-2, 2e-3):
         return None
     if _close(got, _gaps(runs, -1.0), 1e-2, 2e-3):
         return "the sign: the gap is the held-out ratio minus the tail ratio"
-    raw = (runs["deeppco"] - runs["tail_deeppco"]).groupby(level="pairs").mean()
+    raw = (runs["deeppco"] - runs["tail_deeppco"]).dropna().groupby(level="pairs").mean()
     if _close(got, {int(n): float(v) for n, v in raw.items()}, 1e-2, 2e-3):
         return ("these are differences of t_rel in metres; each side is a ratio to its own "
                 "mean-motion predictor (held-out drives and tail differ in speed and length)")

@@ -45,11 +45,11 @@ def model_scores(cfg, model, model_name: str, sequences, head: int | None = None
     """``model`` (its head ``head`` of a DeepPCO, else its output) on each drive whole."""
     from pco.evaluation.predictions import predict_sequence
 
-    return _scores(cfg, sequences, lambda s: predict_sequence(model, cfg, model_name, s,
+    return scores_of(cfg, sequences, lambda s: predict_sequence(model, cfg, model_name, s,
                                                               head=head))
 
 
-def _scores(cfg, sequences, predict) -> dict:
+def scores_of(cfg, sequences, predict) -> dict:
     """``predict(sequence)`` (N-1, 6) against each drive's ground truth, summarised."""
     from pco.evaluation.experiments import relative_targets
     from pco.evaluation.metrics import forward_bias, relative_rmse
@@ -91,6 +91,6 @@ def evaluate_held_out(cfg, model_name: str, run_dir: Path, key: str = HELD_OUT) 
         if (list(scores.get("drives", {})) == sequences and "bias" in scores
                 and "drives_r" in scores):
             return scores
-    scores = _scores(cfg, sequences, lambda s: run_prediction(cfg, run_dir, trained, s, head))
+    scores = scores_of(cfg, sequences, lambda s: run_prediction(cfg, run_dir, trained, s, head))
     write_json(cached, scores)
     return scores

@@ -62,6 +62,7 @@ from pco.training.epoch import (evaluate_loss, mixed_precision, pose_loss, preci
 from pco.training.runs import (TrainError, append_metrics, atomic_save, capture_rng, link_latest,
                       load_checkpoint, load_model, new_run_dir, read_metrics, restore_rng,
                       rewrite_metrics, seed_all, write_json, write_yaml)
+from pco.training.sampling import SpeedBalancedSampler, pair_steps, speed_weights
 from pco.training.splits import Split
 from pco.training.training_data import TrainingSets, prepare_data, training_sets
 
@@ -274,6 +275,9 @@ def _loader(s: _Training):
     net = dist_.wrap(s.model, env)
     sampler = DistributedSampler(s.data.train, num_replicas=env.world, rank=env.rank,
                                  shuffle=True, seed=t.seed)  # epoch e's order: (seed, e) only
+    if t.speed_balance:  # rare speeds drawn more often (pco.training.sampling)
+        weights = speed_weights(pair_steps(s.data.train), t.speed_balance)
+        sampler = SpeedBalancedSampler(weights, t.seed, env.world, env.rank)
     loader = DataLoader(s.data.train, batch_size=t.batch_size // env.world, sampler=sampler,
                         num_workers=t.num_workers, pin_memory=env.device.type == "cuda",
                         persistent_workers=t.num_workers > 0)

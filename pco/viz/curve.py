@@ -11,22 +11,27 @@ CURVE_LINES = {
     "translation_subnet": ("its Translation Sub-Network", dict(color="C1", marker="s", ls="--")),
     "flownet_subnet": ("its FlowNet sub-network", dict(color="C2", marker="^", ls="--")),
     "mean_motion": ("mean-motion predictor", dict(color="0.4", marker="", ls=":")),
+    "unseen_deeppco": ("DeepPCO, unseen styles", dict(color="C3", marker="D")),
+    "unseen_mean_motion": ("mean motion, unseen styles", dict(color="C3", marker="", ls=":")),
 }
 
 
 def plot_curve(summary, fit: dict | None = None, ax=None, title: str | None = None):
     """t_rel on the held-out drives against the distinct training pairs (log axis): the mean
-    over seeds of each line, the seeds' spread as a band (± std), and the fitted power law
-    over its range when ``fit`` (``pco.studies.curve.power_law``) is given."""
+    over seeds of each line (the unseen styles' where the curve has them), the seeds' spread
+    as a band (± std), and the fitted power law over its range when ``fit``
+    (``pco.studies.curve.power_law``) is given."""
     import matplotlib.pyplot as plt
 
     if ax is None:
         _, ax = plt.subplots(figsize=(7, 4))
     n = summary.index.to_numpy(float)
     for key, (label, style) in CURVE_LINES.items():
+        if f"{key} mean" not in summary:
+            continue
         mean, std = summary[f"{key} mean"].to_numpy(), summary[f"{key} std"].to_numpy()
         ax.plot(n, mean, label=label, ms=5, **style)
-        if key != "mean_motion":
+        if not key.endswith("mean_motion"):
             ax.fill_between(n, mean - std, mean + std, color=style["color"], alpha=0.15, lw=0)
     if fit is not None:
         x = np.geomspace(*fit["range"], 50)

@@ -133,13 +133,11 @@ robustness:
   beams: [32, 16]
   fog: [60.0, 30.0]
   motion: [1]
-# the learning curve (python -m pco curve, notebook 09): DeepPCO on growing numbers of distinct
-# pairs of 00-03 and 05-07 driven further (510 scans each), scored on 08 and 09 held out whole
+# the learning curve (python -m pco curve, notebook 09): DeepPCO on the first pairs of each of
+# quick's own fourteen training drives, up to all of them (quick's own training), each run's
+# epoch picked on 08 and 09, scored on the nine held-out drives and the six of unseen styles
 curve:
-  train: ["00", "01", "02", "03", "05", "06", "07"]
-  held_out: ["08", "09"]
-  pairs: [200, 400, 800, 1600, 3200]
+  pairs: [175, 350, 700, 1393, 2786]
   seeds: [0, 1]
-  steps: 2094                       # quick's own DeepPCO's: 6 epochs of 1,393 pairs x 4 at batch
-                                    # 16 on seven drives, 3 of 2,786 on fourteen (2,091)
+  steps: 2091                       # quick's own DeepPCO's: 3 epochs of 2,786 pairs x 4 at batch 16
   report: docs/results/curve        # committed

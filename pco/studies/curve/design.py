@@ -1,5 +1,7 @@
-"""The curve's design: which drives and pairs a point trains on, its schedule (the same
-optimizer steps at every size), its configs, and what identifies its numbers."""
+"""The curve's design: which drives and pairs a point trains on (nested stretches of the
+profile's own training drives, so that its largest point is the profile's own training),
+its schedule (the same optimizer steps at every size), its configs, and what identifies its
+numbers."""
 
 from __future__ import annotations
 
@@ -17,24 +19,42 @@ MODEL = "deeppco"
 PAPER_PAIRS = 21_700
 #: the curve's target: DeepPCO's held-out t_rel this far below the mean-motion predictor's
 TARGET_GAIN = 0.30
-#: the columns of a run's row, scored on the held-out drives unless "tail"
-SCORES = ("deeppco", "translation_subnet", "flownet_subnet", "mean_motion",
-          "tail_deeppco", "tail_mean_motion")
+#: the columns of a run's row: t_rel (m, the mean of each drive's own) on the held-out drives
+#: of the training styles, "unseen_" on the drives of unseen styles, "tail_" on the stretch
+#: after the run's pairs (pooled); "_bias": the mean absolute speed bias over the drives'
+#: halves (%, ``pco.evaluation.metrics.forward_bias``)
+SCORES = ("deeppco", "translation_subnet", "flownet_subnet", "mean_motion", "deeppco_bias",
+          "unseen_deeppco", "unseen_mean_motion", "unseen_bias", "tail_deeppco",
+          "tail_mean_motion")
 
 
 class CurveError(ValueError):
     """A curve that cannot be made or read as asked (drives, sizes, a missing report)."""
 
 
+def scored_drives(cfg: Config) -> list[str]:
+    """The drives of the training styles every run is scored on, whole: ``curve.held_out``,
+    else the profile's own held-out drives (``data.val`` and ``data.held_out``, as its
+    report scores them)."""
+    from pco.studies.held_out import drives
+
+    scored = list(cfg.curve.held_out) or drives(cfg)
+    if not scored:
+        raise CurveError(f"profile '{cfg.name}': the curve has no drive to be scored on: name "
+                         "curve.held_out, or give the profile data.val or data.held_out")
+    return scored
+
+
 def curve_drives(cfg: Config) -> list[str]:
-    """The drives the pairs come from: ``curve.train``, else the training drives less the
-    held-out ones; never a held-out or test drive."""
-    c = cfg.curve
-    drives = list(c.train) if c.train else [s for s in cfg.data.train if s not in c.held_out]
-    bad = sorted(set(drives) & {*c.held_out, *cfg.data.test})
+    """The drives the pairs come from: ``curve.train``, else the profile's training drives
+    less the scored ones; never a scored, validation or test drive."""
+    c, scored = cfg.curve, scored_drives(cfg)
+    drives = list(c.train) if c.train else [s for s in cfg.data.train if s not in scored]
+    bad = sorted(set(drives) & {*scored_drives(cfg), *cfg.unseen, *cfg.data.val, *cfg.data.test})
     if bad or not drives:
-        raise CurveError(f"curve drives {drives}: need at least one, none held out "
-                         f"({', '.join(c.held_out)}) or a test drive (bad: {', '.join(bad)})")
+        raise CurveError(f"curve drives {drives}: need at least one, none scored "
+                         f"({', '.join(scored_drives(cfg))}), a validation or a test drive "
+                         f"(bad: {', '.join(bad)})")
     return drives
 
 
@@ -49,48 +69,59 @@ def per_drive(n: int, drives: int) -> list[int]:
     return [n // drives + (i < n % drives) for i in range(drives)]
 
 
-def curve_frames(cfg: Config) -> int:
-    """Scans per curve drive: its largest point's pairs and their tail, plus one."""
-    big = per_drive(max(cfg.curve.pairs), len(curve_drives(cfg)))[0]
-    return big + tail_of(big, cfg.train.val_fraction) + 1
-
-
 def curve_config(cfg: Config) -> Config:
-    """The training config of every run: the profile's DeepPCO recipe on the curve drives."""
+    """The training config of every run: the profile's DeepPCO recipe on the profile's own
+    drives and data (the same scans and caches as its reproduction), its epoch picked as the
+    profile's runs pick it (``data.val`` whole, else each stretch's tail)."""
     out = copy.deepcopy(for_model(cfg, MODEL))
     out.recipes = {}  # merged into train: fit must not apply it again over the curve's epochs
-    drives = curve_drives(cfg)
-    out.data.train, out.data.sequences, out.data.test = drives, drives, []
-    out.data.val = []  # each point holds out its own tail (split_for); 08 and 09 score it
-    out.data.held_out = []
-    if not cfg.uses_real_kitti:
-        out.data.frames = curve_frames(cfg)
-        out.data.synthetic_root = str(work_root() / "data" / f"synthetic-{cfg.name}-curve")
+    out.data.train = curve_drives(cfg)
+    out.data.sequences = list(dict.fromkeys([*out.data.train, *cfg.data.val]))
+    out.data.test, out.data.held_out, out.data.unseen = [], [], []
     return out
 
 
 def scoring_config(cfg: Config) -> Config:
-    """The profile's own data with the held-out drives as the drives predicted."""
+    """The profile's own data with the scored drives (``scored_drives``, then the unseen
+    styles') as the drives predicted: ``pco.studies.held_out.drives`` of it are the scored."""
     out = copy.deepcopy(cfg)
-    out.data.sequences = out.data.test = list(cfg.curve.held_out)
+    scored = scored_drives(cfg)
+    out.data.val, out.data.held_out = scored, []
+    out.data.sequences = out.data.test = list(dict.fromkeys([*scored, *cfg.unseen]))
     out.data.train = []  # nothing trains from it; only these drives are made if missing
-    out.data.val = out.data.held_out = []
     return out
 
 
-def split_for(cfg: Config, n: int, lengths: dict[str, int]) -> Split:
-    """The pieces of point ``n``: the first pairs of each drive, then their tail."""
-    f = cfg.train.val_fraction
-    split = Split()
+def split_for(cfg: Config, n: int, lengths: dict[str, int],
+              val: dict[str, int] | None = None) -> Split:
+    """The pieces of point ``n``: the first pairs of each drive, and what picks its epoch:
+    the whole ``val`` drives (``data.val``) when given, else the stretch's tail."""
+    f, val = cfg.train.val_fraction, val or {}
+    split = Split(val=[(s, 0, m) for s, m in val.items()])
     for (seq, have), m in zip(lengths.items(), per_drive(n, len(lengths))):
-        tail = tail_of(m, f)
+        tail = 0 if val else tail_of(m, f)
         if m < 1 or m + tail > have:
             raise CurveError(f"curve point {n}: drive {seq} has {have} pairs, the point needs "
-                             f"{m} + {tail} (validation tail); raise data.frames or lower pairs")
+                             f"{m}" + (f" + {tail} (validation tail)" if tail else "")
+                             + "; lower curve.pairs")
         split.train.append((seq, 0, m))
         if tail:
             split.val.append((seq, m, m + tail))
     return split
+
+
+def tails(cfg: Config, split: Split, lengths: dict[str, int]) -> list[tuple[str, int, int]]:
+    """The stretch after each drive's pairs, scored and never chosen on (the tail its
+    point's drives would hold out under ``train.val_fraction``), where the drive has it: a
+    point of every pair has none."""
+    if any(s in lengths for s, _, _ in split.val):
+        return [p for p in split.val if p[0] in lengths]  # the tails pick the epoch already
+    out = []
+    for seq, _, m in split.train:
+        tail = tail_of(m, cfg.train.val_fraction)
+        if tail and m + tail <= lengths[seq]:
+            out.append((seq, m, m + tail))
+    return out
 
 
 def schedule(cfg: Config, n: int) -> tuple[int, int, int]:
@@ -112,8 +143,8 @@ def identity(cfg: Config) -> dict:
 
     return {"training": training_part(curve_config(cfg).to_dict()),
             "world": None if cfg.uses_real_kitti else VERSION,
-            "held_out": list(cfg.curve.held_out), "held_out_frames": cfg.data.frames,
-            "drives": curve_drives(cfg), "steps": cfg.curve.steps}
+            "held_out": scored_drives(cfg), "unseen": cfg.unseen, "frames": cfg.data.frames,
+            "drives": curve_drives(cfg), "val": list(cfg.data.val), "steps": cfg.curve.steps}
 
 
 def training_part(values: dict) -> dict:
@@ -124,7 +155,8 @@ def training_part(values: dict) -> dict:
     halved = (values.get("train") or {}).pop("halved_after", None)  # a saved identity's
     train = training_identity(values)
     train.pop("recipes"), train.pop("name")  # DeepPCO's recipe is merged into train already
-    for key in ("synthetic_root", "kitti_root", "sequences", "train", "test", "val"):
+    for key in ("synthetic_root", "kitti_root", "sequences", "train", "test", "val",
+                "held_out", "unseen"):
         train["data"].pop(key, None)
     for key in ("seed", "seeds", "num_workers"):  # each run sets its seed
         train["train"].pop(key, None)

@@ -10,8 +10,8 @@ import numpy as np
 
 from pco.config.profile import Config, for_model, relative_path
 from pco.studies.curve.design import (MODEL, PAPER_PAIRS, SCORES, TARGET_GAIN, CurveError,
-                              curve_config, curve_drives, identity, report_folder,
-                              same_identity)
+                                      curve_config, curve_drives, identity, report_folder,
+                                      same_identity, scored_drives)
 from pco.studies.curve.runs import run_curve
 
 
@@ -26,6 +26,9 @@ def summarise(rows: list[dict]):
     out = g.mean().add_suffix(" mean").join(g.std(ddof=1).fillna(0.0).add_suffix(" std"))
     out.insert(0, "seeds", df.groupby("pairs").size())
     out["vs mean motion (%)"] = 100.0 * (out["deeppco mean"] / out["mean_motion mean"] - 1.0)
+    if "unseen_deeppco mean" in out:
+        out["unseen vs mean motion (%)"] = 100.0 * (
+            out["unseen_deeppco mean"] / out["unseen_mean_motion mean"] - 1.0)
     return out
 
 
@@ -71,12 +74,24 @@ def verdict(summary, fit: dict | None) -> list[str]:
     lines.append(f"At {hi:,} pairs {heads[best]} own translation is the better one "
                  f"({last[f'{best} mean']:.3f} m against "
                  f"{last[f'{min(set(heads) - {best})} mean']:.3f} m).")
-    if "tail_deeppco mean" in summary:
-        tail = change(last["tail_deeppco mean"], last["tail_mean_motion mean"])
-        held = change(last["deeppco mean"], last["mean_motion mean"])
-        kinder = (last["tail_deeppco mean"] / last["tail_mean_motion mean"]
-                  < last["deeppco mean"] / last["mean_motion mean"])
-        lines.append(f"At {hi:,} pairs, on their own validation tails the runs are {tail} the "
+    if "unseen_deeppco mean" in summary:
+        lines.append(f"On the drives of unseen styles it goes from "
+                     f"{first['unseen_deeppco mean']:.3f} to {last['unseen_deeppco mean']:.3f} m "
+                     f"(± {last['unseen_deeppco std']:.3f}), "
+                     f"{change(last['unseen_deeppco mean'], last['unseen_mean_motion mean'])} "
+                     f"their mean-motion predictor ({last['unseen_mean_motion mean']:.3f} m), "
+                     f"its speed off by {last['unseen_bias mean']:.1f} % on a half on average "
+                     f"against {last['deeppco_bias mean']:.1f} % on the held-out drives of the "
+                     "training styles.")
+    tailed = summary[summary["tail_deeppco mean"].notna()] if "tail_deeppco mean" in summary \
+        else summary.iloc[:0]
+    if len(tailed):
+        at, t = tailed.index.max(), tailed.loc[tailed.index.max()]
+        tail = change(t["tail_deeppco mean"], t["tail_mean_motion mean"])
+        held = change(t["deeppco mean"], t["mean_motion mean"])
+        kinder = (t["tail_deeppco mean"] / t["tail_mean_motion mean"]
+                  < t["deeppco mean"] / t["mean_motion mean"])
+        lines.append(f"At {at:,} pairs, on the stretch after their pairs the runs are {tail} the "
                      f"constant guess, on the held-out drives {held} it: "
                      + ("the tails, on the streets and at the speeds of the training pairs, "
                         "flatter them." if kinder else
@@ -97,10 +112,13 @@ def _count(n: float) -> str:
     return f"{n:.2g}" if n >= 1e9 else f"{float(f'{n:.3g}'):,.0f}"
 
 
-#: the report's column of each score (t_rel, m)
-LABELS = {"deeppco": "DeepPCO", "translation_subnet": "Translation SN",
-          "flownet_subnet": "FlowNet SN", "mean_motion": "mean motion",
-          "tail_deeppco": "tail: DeepPCO", "tail_mean_motion": "tail: mean motion"}
+#: the report's column of each score (t_rel in m, a bias in %)
+LABELS = {"deeppco": "DeepPCO (m)", "translation_subnet": "Translation SN (m)",
+          "flownet_subnet": "FlowNet SN (m)", "mean_motion": "mean motion (m)",
+          "deeppco_bias": "DeepPCO speed bias (%)", "unseen_deeppco": "unseen: DeepPCO (m)",
+          "unseen_mean_motion": "unseen: mean motion (m)",
+          "unseen_bias": "unseen: DeepPCO speed bias (%)", "tail_deeppco": "tail: DeepPCO (m)",
+          "tail_mean_motion": "tail: mean motion (m)"}
 
 
 def display_table(summary):
@@ -110,11 +128,19 @@ def display_table(summary):
     out = pd.DataFrame({"seeds": summary["seeds"].astype(int).astype(str)}, index=summary.index)
     for key, label in LABELS.items():
         if f"{key} mean" in summary:
-            out[f"{label} (m)"] = summary[f"{key} mean"]
-        if key == "deeppco":
-            out["DeepPCO ± (m)"] = summary["deeppco std"]
+            out[label] = summary[f"{key} mean"]
+        if key in ("deeppco", "unseen_deeppco") and f"{key} std" in summary:
+            out[label.replace(" (m)", " ± (m)")] = summary[f"{key} std"]
     out["DeepPCO vs mean motion (%)"] = summary["vs mean motion (%)"]
+    if "unseen vs mean motion (%)" in summary:
+        out["unseen: DeepPCO vs mean motion (%)"] = summary["unseen vs mean motion (%)"]
     return out
+
+
+def _markdown(table) -> str:
+    """The table in Markdown, a score a point does not have (the tail of every pair) blank."""
+    return table.astype(object).where(table.notna(), None).to_markdown(floatfmt=".4f",
+                                                                       missingval="")
 
 
 def write_curve(cfg: Config, rows: list[dict], folder: Path, command: str, wall_s: float,
@@ -136,19 +162,27 @@ def write_curve(cfg: Config, rows: list[dict], folder: Path, command: str, wall_
     plot_tails(rows).savefig(folder / "tails.png", dpi=110, bbox_inches="tight")
     (folder / "identity.json").write_text(json.dumps(identity(cfg), indent=1))
     c, t = cfg.curve, for_model(cfg, MODEL).train
+    picked = (f"on the whole drives {', '.join(cfg.data.val)}" if cfg.data.val
+              else "on the tail of its pairs")
     precision = sorted({r.get("precision", "float32") for r in rows})
     text = ["# How much data DeepPCO needs: the learning curve", "",
             f"Written by `{command}` on {machine}, {wall_s / 60:.0f} min wall "
             f"({', '.join(precision)} training). Profile `{cfg.name}`: DeepPCO at width "
             f"{cfg.model.width:g}, {cfg.encoding.height}x{cfg.encoding.width} images, the "
             f"profile's recipe (batch {t.batch_size}, lr {t.lr:g}), {c.steps} optimizer steps "
-            f"per run at every size; pairs from drives {', '.join(curve_drives(cfg))} "
-            f"({relative_path(curve_config(cfg).data_root)}), scored on the whole drives "
-            f"{', '.join(c.held_out)}, held out from every run (the test drives are not used).",
-            "", "t_rel (m), Table I's pooled RMSE, on the held-out drives (the tail columns: on "
-            "each run's validation tail); the mean over seeds, and DeepPCO's spread (std, "
+            f"per run at every size; the first pairs of each of drives "
+            f"{', '.join(curve_drives(cfg))} ({relative_path(curve_config(cfg).data_root)}, the "
+            f"profile's own: its largest point is the profile's training set), each run's epoch "
+            f"picked {picked}; scored on the whole drives {', '.join(scored_drives(cfg))}"
+            + (f" and on those of unseen styles {', '.join(cfg.unseen)}" if cfg.unseen else "")
+            + ", never trained on (the test drives are not used).",
+            "", "t_rel (m), the mean over the drives of each drive's own (Table I's RMSE), on the "
+            "held-out drives of the training styles; unseen: on the drives of unseen styles; "
+            "tail: on the stretch after each run's pairs, pooled (none at the largest point, "
+            "which trains on every pair). Speed bias: the mean over the drives' halves of the "
+            "absolute forward-speed bias. The mean over seeds, and DeepPCO's spread (std, "
             "ddof 1). SN: DeepPCO's sub-networks, each head's own translation.", "",
-            display_table(summary).to_markdown(floatfmt=".4f"), "", "![curve](curve.png)", "",
+            _markdown(display_table(summary)), "", "![curve](curve.png)", "",
             "![tails](tails.png)", "", "## What it shows", "",
             *[f"- {line}" for line in verdict(summary, fit)], ""]
     path = folder / "curve.md"

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from pco.config.profile import Config, for_model, relative_path, work_root
 from pco.studies.curve.design import (MODEL, CurveError, curve_config, curve_drives, finished,
-                              schedule)
+                                      schedule, scored_drives)
 
 
 @dataclass
@@ -55,7 +55,8 @@ class CurvePlan:
         drives = curve_drives(cfg)
         lines = [f"pco curve: profile '{cfg.name}', DeepPCO on {', '.join(map(str, c.pairs))} "
                  f"distinct pairs from drives {', '.join(drives)}, scored on "
-                 f"{', '.join(c.held_out)} (whole, held out from every run)",
+                 f"{', '.join(scored_drives(cfg) + cfg.unseen)} (whole, held out from every "
+                 "run)",
                  f"device: {self.device}: {self.samples_per_s:.0f} samples/s",
                  f"data: {self.scans} scans to simulate ({self.data_bytes / 2**30:.1f} GB with "
                  f"their encoded cache), {self.free / 2**30:.1f} GB free",
@@ -82,11 +83,12 @@ def plan_curve(cfg: Config, device, device_name: str | None = None) -> CurvePlan
             runs.append({"pairs": n, "seed": seed, "epochs": epochs, "steps": steps,
                          "status": "reuse" if finished(cfg, n, seed) else "train"})
     scans = 0
-    if not cfg.uses_real_kitti:
-        for seq in ccfg.data.sequences:
-            folder = Path(ccfg.data_root) / "sequences" / seq / "velodyne"
-            have = sum(1 for _ in folder.glob("*.bin")) if folder.is_dir() else 0
-            scans += ccfg.data.frames if have != ccfg.data.frames else 0
+    if not cfg.uses_real_kitti:  # the profile's own drives: those its reproduction made are kept
+        from pco.data.synthetic import MANIFEST
+
+        drives = dict.fromkeys([*ccfg.data.sequences, *scored_drives(cfg), *cfg.unseen])
+        scans = sum(cfg.data.frames for seq in drives
+                    if not (Path(cfg.data_root) / "sequences" / seq / MANIFEST).is_file())
     s = cfg.sensor
     scan = s.beams * s.azimuth_steps * RETURN_FRACTION * POINT_BYTES
     data = scans * (scan + _encoded_bytes(cfg, "panoramic") + 128)

@@ -1,5 +1,6 @@
 """The curve's runs: each point and seed trained (or reused) and scored on the held-out
-drives and on its own validation tail."""
+drives of the training styles, on the drives of unseen styles and on the stretch after its
+pairs, the way the profile's report scores its runs (``pco.studies.held_out``)."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ import numpy as np
 
 from pco.config.profile import Config
 from pco.studies.curve.design import (MODEL, curve_config, finished, identity, run_folder,
-                              schedule, scoring_config, split_for)
+                                      schedule, scored_drives, scoring_config, split_for, tails)
 
 
 def _t_rel(truth: np.ndarray, pred: np.ndarray) -> float:
@@ -19,11 +20,39 @@ def _t_rel(truth: np.ndarray, pred: np.ndarray) -> float:
     return float(relative_rmse(truth, pred)["t_rel_m"])
 
 
+def mean_abs_bias(scores: dict) -> float:
+    """The mean over the drives' halves of the absolute speed bias (%) in ``scores``
+    (``pco.studies.held_out.summary``)."""
+    return float(np.mean([abs(b[f"{half}_pct"]) for b in scores["bias"].values()
+                          for half in ("first", "second")]))
+
+
+def score_run(model, scfg: Config, drives: list[str], trained: np.ndarray) -> dict:
+    """DeepPCO's output (Eq. 5), each sub-network's own translation and the mean-motion
+    predictor of ``trained`` on each drive whole; one forward pass a drive for all heads."""
+    import torch
+
+    from pco.evaluation.experiments import SUBNETWORKS
+    from pco.evaluation.metrics import mean_motion_prediction
+    from pco.evaluation.predictions import predict_sequence
+    from pco.studies.held_out import scores_of
+
+    heads = {s: predict_sequence(model, scfg, MODEL, s, heads=True) for s in drives}
+    out = {"deeppco": scores_of(scfg, drives, lambda s: model.combine(
+        torch.from_numpy(heads[s])).numpy())}
+    for name, h in SUBNETWORKS.items():
+        out[name] = scores_of(scfg, drives, lambda s, h=h: heads[s][h])
+    out["mean_motion"] = scores_of(scfg, drives, lambda s: mean_motion_prediction(
+        trained, len(heads[s][0])))
+    return out
+
+
 def run_point(cfg: Config, n: int, seed: int, verbose: bool = True) -> dict:
     """Train one run of the curve (or reuse it) and score it: its row."""
     from pco.data import ensure_dataset
-    from pco.evaluation.experiments import SUBNETWORKS, predict_sequence, relative_targets
+    from pco.evaluation.experiments import relative_targets
     from pco.evaluation.metrics import mean_motion_prediction
+    from pco.evaluation.predictions import predict_sequence
     from pco.training.train import fit
     from pco.training.training_data import prepare_data
 
@@ -33,28 +62,32 @@ def run_point(cfg: Config, n: int, seed: int, verbose: bool = True) -> dict:
     ccfg, scfg = curve_config(cfg), scoring_config(cfg)
     epochs, steps, lr_step = schedule(cfg, n)
     ccfg.train.epochs, ccfg.train.lr_step, ccfg.train.seed = epochs, lr_step, seed
-    prepare_data(ccfg, MODEL, ccfg.data.train, progress=False)
-    ensure_dataset(scfg, progress=False)  # the held-out drives, as the reproduction makes them
+    prepare_data(ccfg, MODEL, [*ccfg.data.train, *ccfg.data.val], progress=False)
+    ensure_dataset(scfg, progress=False)  # the scored drives, as the reproduction makes them
     lengths = {s: len(relative_targets(ccfg, s)) for s in ccfg.data.train}
-    split = split_for(cfg, n, lengths)
+    val = {s: len(relative_targets(ccfg, s)) for s in ccfg.data.val}
+    split = split_for(cfg, n, lengths, val)
     folder = run_folder(cfg, n, seed)
     start = time.perf_counter()
     run = fit(ccfg, MODEL, run_dir=folder, split=split, max_steps=steps, checkpoints=False,
               progress=False, verbose=False)
     seconds = time.perf_counter() - start
     trained = np.concatenate([relative_targets(ccfg, s)[a:b] for s, a, b in split.train])
-    truth = np.concatenate([relative_targets(scfg, s) for s in scfg.data.test])
     row = {"pairs": n, "seed": seed, "epochs": epochs, "steps": epochs * steps,
            "best epoch": run.best_epoch, "seconds": round(seconds, 1)}
-    for name, head in (("deeppco", None), *SUBNETWORKS.items()):
-        pred = np.concatenate([predict_sequence(run.model, scfg, MODEL, s, head=head)
-                               for s in scfg.data.test])
-        row[name] = _t_rel(truth, pred)
-    row["mean_motion"] = _t_rel(truth, mean_motion_prediction(trained, len(truth)))
-    if split.val:
-        tail = np.concatenate([relative_targets(ccfg, s)[a:b] for s, a, b in split.val])
+    seen = score_run(run.model, scfg, scored_drives(cfg), trained)
+    row.update({name: s["t_rel_m"] for name, s in seen.items()})
+    row["deeppco_bias"] = mean_abs_bias(seen["deeppco"])
+    if cfg.unseen:
+        unseen = score_run(run.model, scfg, cfg.unseen, trained)
+        row["unseen_deeppco"] = unseen["deeppco"]["t_rel_m"]
+        row["unseen_mean_motion"] = unseen["mean_motion"]["t_rel_m"]
+        row["unseen_bias"] = mean_abs_bias(unseen["deeppco"])
+    stretch = tails(cfg, split, lengths)
+    if stretch:
+        tail = np.concatenate([relative_targets(ccfg, s)[a:b] for s, a, b in stretch])
         pred = np.concatenate([predict_sequence(run.model, ccfg, MODEL, s)[a:b]
-                               for s, a, b in split.val])
+                               for s, a, b in stretch])
         row["tail_deeppco"] = _t_rel(tail, pred)
         row["tail_mean_motion"] = _t_rel(tail, mean_motion_prediction(trained, len(tail)))
     meta = json.loads((folder / "run.json").read_text())
@@ -63,8 +96,9 @@ def run_point(cfg: Config, n: int, seed: int, verbose: bool = True) -> dict:
                                                   indent=1))
     if verbose:
         print(f"pairs {n:>6} seed {seed}: {epochs} epochs x {steps} steps in {seconds:.0f} s, "
-              f"held-out t_rel {row['deeppco']:.4f} m (mean motion {row['mean_motion']:.4f})",
-              flush=True)
+              f"held-out t_rel {row['deeppco']:.4f} m (mean motion {row['mean_motion']:.4f})"
+              + (f", unseen styles {row['unseen_deeppco']:.4f} "
+                 f"({row['unseen_mean_motion']:.4f})" if cfg.unseen else ""), flush=True)
     return row
 
 
