@@ -58,7 +58,7 @@ bench: $(STAMP)
 MUTATE ?= pco.data.corruptions pco.training.augment pco.report.plan pco.studies.learned_prior pco.studies.robustness pco.config.profile \
           pco.report.tables pco.report.beyond pco.report.publishing pco.results.tables \
           pco.report.document pco.results.claims pco.studies.crossval pco.studies.held_out \
-          pco.studies.curve pco.studies.recipe_check
+          pco.studies.curve pco.studies.recipe_check pco.training.sampling pco.data.pruned
 mutate: $(STAMP)
 	$(PY) -m pip install --quiet -r environment/requirements-dev.txt
 	for m in $(MUTATE); do PCO_PROFILE=tiny PCO_STATIC_PLOTS=1 $(VENV)/bin/mutmut run "$$m.*" \

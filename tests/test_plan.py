@@ -364,3 +364,30 @@ def test_a_models_recipe_sets_its_epochs_in_the_plan(tmp_path, monkeypatch):
     assert {e for m, e in epochs.items() if m != "two_stream"} == {3}
     two_stream = next(t for t in plan.trainings if t.model == "two_stream")
     assert two_stream.seconds == 50 * 7 / 5.0
+
+
+def test_the_caches_step_builds_the_corrupted_training_caches_the_first_screen_counts_there(
+        tmp_path, monkeypatch):
+    """The augmented model's corrupted training drives are encoded in the caches step (where
+    ``missing_caches`` counts their time), not in the training step before its run."""
+    from types import SimpleNamespace
+
+    from pco.data import ensure_dataset
+    from pco.report.pipeline import build_caches
+    from pco.report.plan import missing_caches
+    from pco.training.costs import frame_counts
+
+    monkeypatch.setenv("PCO_HOME", str(tmp_path))
+    cfg = load_config("tiny", {"data.frames": 6})
+    ensure_dataset(cfg, progress=False)
+    trainings = [SimpleNamespace(model="deeppco_augmented")]
+
+    def corrupted_training():
+        return [(e, s, str(c)) for e, s, c, _ in missing_caches(cfg, frame_counts(cfg), trainings)
+                if c is not None and s in cfg.data.train]
+
+    assert len(corrupted_training()) == 5  # its five corruptions of drive 00
+    build_caches(cfg)  # the clean caches alone
+    assert len(corrupted_training()) == 5
+    build_caches(cfg, ["deeppco", "deeppco_augmented", "deeppco"])
+    assert corrupted_training() == []

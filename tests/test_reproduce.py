@@ -351,7 +351,7 @@ def test_held_out_scores_are_reused_only_while_newer_than_the_weights_and_the_da
     data_time = {"t": 1000.0}  # when the scans were written
     monkeypatch.setattr("pco.evaluation.predictions.data_mtime", lambda c, seqs: data_time["t"])
     fresh = {"t_rel_m": 0.1, "drives": {"04": 0.1, "10": 0.1}, "drives_r": {}, "bias": {}}
-    monkeypatch.setattr(held_out, "_scores", lambda c, seqs, predict: fresh)  # scoring anew
+    monkeypatch.setattr(held_out, "scores_of", lambda c, seqs, predict: fresh)  # scoring anew
     stale = {"t_rel_m": 9.0, "drives": {"04": 9.0, "10": 9.0}, "drives_r": {}, "bias": {}}
     cached = run / "eval-held_out.json"
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
 
-from pco.config.profile import relative_path
+from pco.config.profile import for_model, relative_path
 from pco.report.beyond import write_beyond
 from pco.report.document import write_report
 from pco.report.figures import write_figures
@@ -92,8 +92,8 @@ def reproduce(profile: str | None = None, kitti_root: str | None = None, fresh: 
 
     with step(f"data: {'real' if cfg.uses_real_kitti else 'synthetic'} KITTI at {cfg.data_root}"):
         ensure_dataset(cfg, progress=True)
-    with step("encoded caches (panoramic, pointnet, pointgrid)"):
-        build_caches(cfg)
+    with step("encoded caches (panoramic, pointnet, pointgrid; corrupted training drives)"):
+        build_caches(cfg, [model for model, _ in runs])
     with step(f"training {len(runs)} runs"):
         run_dirs = train_all(cfg, runs)
     with step("evaluation: validation and test drives, KISS-ICP, mean-motion predictor"):
@@ -156,13 +156,21 @@ def go_ahead(plan, dry_run: bool, yes: bool) -> bool:
     return True
 
 
-def build_caches(cfg) -> None:
-    """Every encoding a model reads, of every sequence (reused where already cached)."""
+def build_caches(cfg, models=()) -> None:
+    """Every encoding a model reads, of every sequence, and the corrupted training drives that
+    a model of ``models`` mixes in (``train.corruption_aug``), reused where already cached:
+    the caches the first screen counts in this step (``plan.missing_caches``)."""
     from pco.models import ENCODING
     from pco.training.dataset import build_cache
+    from pco.training.training_data import corruptions_of
 
     for encoding in sorted(set(ENCODING.values())):
         build_cache(cfg, encoding, cfg.drives, progress=True)
+    for model in dict.fromkeys(models):
+        mcfg = for_model(cfg, model)
+        for corruption in corruptions_of(mcfg):
+            build_cache(mcfg, ENCODING[model], mcfg.data.train, progress=True,
+                        corruption=corruption)
 
 
 def keep_caches_only(cfg) -> None:
