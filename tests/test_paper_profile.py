@@ -14,8 +14,9 @@ SECTION_V_B = {
     "epochs": 30, "batch_size": 8, "lr": 1e-4, "lr_step": 10, "lr_gamma": 0.5,
     "lr_schedule": "step", "betas": [0.9, 0.999], "k": 100.0,
     "dropout": None, "reverse_aug": False, "mirror_aug": False, "skips": [1],
-    "skips_in_range": False, "yaw_aug": 0.0, "scale_aug": 0.0, "weight_decay": 0.0,
-    "val_fraction": 0.0, "standardize": False, "corruption_aug": [], "flownet_weights": None,
+    "skips_in_range": False, "yaw_aug": 0.0, "scale_aug": 0.0, "speed_balance": 0.0,
+    "weight_decay": 0.0, "val_fraction": 0.0, "standardize": False, "corruption_aug": [],
+    "flownet_weights": None,
 }
 #: the paper profile's settings that are not Section V-B's and docs/recipe.md names
 BEYOND = {"amp": True, "seeds": [0, 1, 2, 3, 4], "num_workers": 4, "seed": 0,
