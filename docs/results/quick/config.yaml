@@ -122,6 +122,7 @@ train:
   skips_in_range: false
   yaw_aug: 0.0
   scale_aug: 0.0
+  speed_balance: 0.0
   weight_decay: 0.0
   val_fraction: 0.1
   standardize: true
@@ -191,27 +192,18 @@ robustness:
   motion:
   - 1
 curve:
-  held_out:
-  - 08
-  - 09
-  train:
-  - '00'
-  - '01'
-  - '02'
-  - '03'
-  - '05'
-  - '06'
-  - '07'
+  held_out: []
+  train: []
   pairs:
-  - 200
-  - 400
-  - 800
-  - 1600
-  - 3200
+  - 175
+  - 350
+  - 700
+  - 1393
+  - 2786
   seeds:
   - 0
   - 1
-  steps: 2094
+  steps: 2091
   report: docs/results/curve
   notebook_trains: false
 recipes:
