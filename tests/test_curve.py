@@ -216,7 +216,6 @@ def test_the_command_names_what_is_wrong(capsys):
 
 def test_the_curve_configs_leave_the_profile_as_it_was_and_its_identity_drops_paths_and_seeds(
         tmp_path, monkeypatch):
-    from pco.config import work_root
     from pco.data.synthetic import VERSION
 
     monkeypatch.setenv("PCO_HOME", str(tmp_path))
@@ -679,7 +678,8 @@ def test_run_point_trains_its_pieces_with_its_schedule_and_records_its_row(tmp_p
     monkeypatch.setattr("pco.evaluation.predictions.predict_sequence", predict_sequence)
     row = runs.run_point(cfg, 4, 1)
     assert calls == [("finished", "tiny", 4, 1), ("curve", "tiny"), ("scoring", "tiny"),
-                     ("schedule", "tiny", 4), ("prepare", "ccfg", "deeppco", ["00"], ("progress", False)),
+                     ("schedule", "tiny", 4), ("prepare", "ccfg", "deeppco", ["00"], ("progress", False),
+                      ("validation", [])),
                      ("ensure", "scfg", ("progress", False)),
                      ("split_for", "tiny", 4, {"00": 6}, {}),
                      ("fit", "ccfg", "deeppco", "tiny-4-1", 2, False, False, False, (3, 1, 1))]

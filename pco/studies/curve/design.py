@@ -10,7 +10,7 @@ import json
 import math
 from pathlib import Path
 
-from pco.config.profile import PROJECT_ROOT, Config, for_model, training_identity, work_root
+from pco.config.profile import PROJECT_ROOT, Config, for_model, training_identity
 from pco.training.splits import Split
 
 #: the model the curve trains
@@ -50,10 +50,10 @@ def curve_drives(cfg: Config) -> list[str]:
     less the scored ones; never a scored, validation or test drive."""
     c, scored = cfg.curve, scored_drives(cfg)
     drives = list(c.train) if c.train else [s for s in cfg.data.train if s not in scored]
-    bad = sorted(set(drives) & {*scored_drives(cfg), *cfg.unseen, *cfg.data.val, *cfg.data.test})
+    bad = sorted(set(drives) & {*scored, *cfg.unseen, *cfg.data.val, *cfg.data.test})
     if bad or not drives:
         raise CurveError(f"curve drives {drives}: need at least one, none scored "
-                         f"({', '.join(scored_drives(cfg))}), a validation or a test drive "
+                         f"({', '.join(scored)}), a validation or a test drive "
                          f"(bad: {', '.join(bad)})")
     return drives
 

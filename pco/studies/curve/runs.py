@@ -62,7 +62,7 @@ def run_point(cfg: Config, n: int, seed: int, verbose: bool = True) -> dict:
     ccfg, scfg = curve_config(cfg), scoring_config(cfg)
     epochs, steps, lr_step = schedule(cfg, n)
     ccfg.train.epochs, ccfg.train.lr_step, ccfg.train.seed = epochs, lr_step, seed
-    prepare_data(ccfg, MODEL, [*ccfg.data.train, *ccfg.data.val], progress=False)
+    prepare_data(ccfg, MODEL, ccfg.data.train, progress=False, validation=ccfg.data.val)
     ensure_dataset(scfg, progress=False)  # the scored drives, as the reproduction makes them
     lengths = {s: len(relative_targets(ccfg, s)) for s in ccfg.data.train}
     val = {s: len(relative_targets(ccfg, s)) for s in ccfg.data.val}
