@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
 
-from pco.config.profile import for_model, relative_path
+from pco.config.profile import relative_path
 from pco.report.beyond import write_beyond
 from pco.report.document import write_report
 from pco.report.figures import write_figures
@@ -162,15 +162,12 @@ def build_caches(cfg, models=()) -> None:
     the caches the first screen counts in this step (``plan.missing_caches``)."""
     from pco.models import ENCODING
     from pco.training.dataset import build_cache
-    from pco.training.training_data import corruptions_of
+    from pco.training.training_data import corrupted_training_caches
 
     for encoding in sorted(set(ENCODING.values())):
         build_cache(cfg, encoding, cfg.drives, progress=True)
-    for model in dict.fromkeys(models):
-        mcfg = for_model(cfg, model)
-        for corruption in corruptions_of(mcfg):
-            build_cache(mcfg, ENCODING[model], mcfg.data.train, progress=True,
-                        corruption=corruption)
+    for encoding, sequence, corruption in corrupted_training_caches(cfg, models):
+        build_cache(cfg, encoding, [sequence], progress=True, corruption=corruption)
 
 
 def keep_caches_only(cfg) -> None:

@@ -232,16 +232,14 @@ def missing_caches(cfg: Config, frames: dict[str, int], trainings: list[Training
     """(encoding, sequence, corruption or None, scans) of every encoded cache not on disk yet:
     the tables', and those of notebooks 07 (scenario drives) and 08 (corrupted training
     drives of the augmented model, corrupted test drives)."""
-    from pco.data.corruptions import parse
     from pco.models import ENCODING
     from pco.studies.robustness import levels
     from pco.training.dataset import cache_stem
+    from pco.training.training_data import corrupted_training_caches
 
     wanted = [(encoding, seq, None) for encoding in sorted(set(ENCODING.values()))
               for seq in frames]
-    for t in trainings:  # a corruption-augmented model's corrupted training drives
-        for c in for_model(cfg, t.model).train.corruption_aug:
-            wanted += [(ENCODING[t.model], seq, parse(c)) for seq in cfg.data.train]
+    wanted += corrupted_training_caches(cfg, [t.model for t in trainings])
     wanted += [("panoramic", seq, c) for c in levels(cfg) for seq in cfg.robustness.sequences]
     out = [("panoramic", f"{sc} {cfg.prior.scenario_sequence}", None, cfg.prior.scenario_frames)
            for sc in _scenarios_to_simulate(cfg)]

@@ -60,12 +60,13 @@ def scores_of(cfg, sequences, predict) -> dict:
     return summary({s: scores(relative_targets(cfg, s), predict(s)) for s in sequences})
 
 
-def mean_motion_scores(cfg, sequences=None) -> dict:
-    """The mean-motion predictor (the training pairs' mean) on each drive whole: the floor."""
+def mean_motion_scores(cfg, sequences=None, trained=None) -> dict:
+    """The mean-motion predictor (the mean of ``trained``, default the training pairs) on each
+    drive whole: the floor."""
     from pco.evaluation.experiments import relative_targets, training_targets
     from pco.evaluation.metrics import forward_bias, mean_motion_prediction, relative_rmse
 
-    mean, each = training_targets(cfg), {}
+    mean, each = training_targets(cfg) if trained is None else trained, {}
     for s in sequences or drives(cfg):
         truth = relative_targets(cfg, s)
         guess = mean_motion_prediction(mean, len(truth))

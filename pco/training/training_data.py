@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from torch.utils.data import Dataset, Subset
 
-from pco.config.profile import Config
+from pco.config.profile import Config, for_model
 from pco.training.runs import TrainError
 from pco.training.splits import Split, SplitError, skip_starts, validation_split
 
@@ -63,6 +63,14 @@ def _pairs(cfg: Config, model_name: str, sequences: list[str], window: int,
     return PairDataset(cfg, list(dict.fromkeys(sequences)), encoding_of(model_name),
                        skip=list(skips), reverse_aug=reverse_aug, window=window,
                        corruption=corruption)
+
+
+def corrupted_training_caches(cfg: Config, models) -> list[tuple]:
+    """(encoding, sequence, corruption) of every training drive that a model of ``models``
+    mixes in corrupted (its recipe's ``train.corruption_aug``): what the reproduction's
+    caches step encodes and its first screen counts."""
+    return [(encoding_of(model), seq, c) for model in dict.fromkeys(models)
+            for c in corruptions_of(for_model(cfg, model)) for seq in cfg.data.train]
 
 
 def corruptions_of(cfg: Config) -> list:

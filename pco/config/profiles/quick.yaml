@@ -69,7 +69,7 @@ train:
   dropout: 0.2
   reverse_aug: true                 # held-out 08/09: 28 % below the constant guess; frame
   mirror_aug: true                  # skips 1 and 2 beside them: 26 % (docs/recipe.md)
-  val_fraction: 0.1                 # tails: only the learning curve's points (data.val here)
+  val_fraction: 0.1                 # sizes the stretch the curve scores after its pairs (epochs: 08/09)
   standardize: true
 # Table II from the DeepPCO runs' heads, not three more trainings of each sub-network: the
 # same training here (float32/bfloat16, no scaler), docs/tables.md

@@ -33,17 +33,15 @@ def score_run(model, scfg: Config, drives: list[str], trained: np.ndarray) -> di
     import torch
 
     from pco.evaluation.experiments import SUBNETWORKS
-    from pco.evaluation.metrics import mean_motion_prediction
     from pco.evaluation.predictions import predict_sequence
-    from pco.studies.held_out import scores_of
+    from pco.studies.held_out import mean_motion_scores, scores_of
 
     heads = {s: predict_sequence(model, scfg, MODEL, s, heads=True) for s in drives}
     out = {"deeppco": scores_of(scfg, drives, lambda s: model.combine(
         torch.from_numpy(heads[s])).numpy())}
     for name, h in SUBNETWORKS.items():
         out[name] = scores_of(scfg, drives, lambda s, h=h: heads[s][h])
-    out["mean_motion"] = scores_of(scfg, drives, lambda s: mean_motion_prediction(
-        trained, len(heads[s][0])))
+    out["mean_motion"] = mean_motion_scores(scfg, drives, trained)
     return out
 
 
